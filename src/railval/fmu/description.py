@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 Interface = Literal["ModelExchange", "CoSimulation"]
+SUPPORTED_FMI_VERSIONS = ("2.0", "3.0")
 INTERFACES: tuple[Interface, ...] = ("ModelExchange", "CoSimulation")
 
 
@@ -32,6 +33,9 @@ class Variable:
         Start value as declared, or ``None``.
     description
         Free text from the FMU.
+    dimensions
+        Sizes of an FMI 3 array variable (``()`` for a scalar; a size given by a
+        structural parameter is read from that parameter's start value).
     """
 
     name: str
@@ -43,6 +47,12 @@ class Variable:
     unit: str | None
     start: Any
     description: str
+    dimensions: tuple[int, ...] = ()
+
+    @property
+    def is_numeric(self) -> bool:
+        """True for every type railval records as a number (all but String and Binary)."""
+        return self.type not in ("String", "Binary", "Clock")
 
     @property
     def is_real(self) -> bool:
@@ -102,6 +112,20 @@ class FmuDescription:
         return [v.name for v in self.variables if causality is None or v.causality == causality]
 
 
+def _dimensions(variable: Any, md: Any) -> tuple[int, ...]:
+    sizes = []
+    for dimension in getattr(variable, "dimensions", None) or ():
+        if dimension.start is not None:
+            sizes.append(int(dimension.start))
+        else:  # the size is a structural parameter's value
+            reference = next(
+                (v for v in md.modelVariables if v.valueReference == dimension.valueReference),
+                None,
+            )
+            sizes.append(int(reference.start) if reference is not None and reference.start else 0)
+    return tuple(sizes)
+
+
 def describe(model_description: Any, *, has_sources: bool) -> FmuDescription:
     """Convert FMPy's ``ModelDescription`` into an :class:`FmuDescription`."""
     md = model_description
@@ -126,6 +150,7 @@ def describe(model_description: Any, *, has_sources: bool) -> FmuDescription:
             unit=v.unit if v.unit else (v.declaredType.unit if v.declaredType else None),
             start=v.start,
             description=v.description or "",
+            dimensions=_dimensions(v, md),
         )
         for v in md.modelVariables
     )

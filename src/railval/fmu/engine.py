@@ -1,8 +1,8 @@
 """The engine interface: what drives an FMU instance through one run.
 
-An engine owns one FMU instance for the life of an :class:`railval.fmu.Fmu` (one
-instance per process, reused with ``reset`` between runs). The runner checks names,
-inputs and results; an engine only runs.
+An engine owns the loaded binary for the life of an :class:`railval.fmu.Fmu` and one
+instance at a time: by default a fresh instance per run, ``reset`` only when asked
+for. The runner checks names, inputs and results; an engine only runs.
 """
 
 from __future__ import annotations
@@ -10,12 +10,15 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
 from railval.fmu.description import Interface
 from railval.fmu.package import FmuPackage
+
+Reuse = Literal["fresh", "reset"]
+REUSE_POLICIES: tuple[Reuse, ...] = ("fresh", "reset")
 
 
 @dataclass(frozen=True)
@@ -34,6 +37,9 @@ class RunSpec:
         Sample times of the inputs, non-decreasing, covering the interval. [s]
     input_values
         Input samples by variable name, each the length of ``input_time``.
+    discrete_inputs
+        Names of the inputs of discrete variability: held between samples (a
+        zero-order hold), set in Model Exchange only at event instants.
     start_values
         Start values by variable name.
     relative_tolerance
@@ -54,6 +60,7 @@ class RunSpec:
     outputs: tuple[str, ...]
     input_time: np.ndarray | None = None
     input_values: Mapping[str, np.ndarray] = field(default_factory=dict)
+    discrete_inputs: tuple[str, ...] = ()
     start_values: Mapping[str, Any] = field(default_factory=dict)
     relative_tolerance: float = 1e-6
     absolute_tolerance: float | None = None
@@ -63,10 +70,17 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class RawResult:
-    """Output grid and recorded values of one run."""
+    """Output grid and recorded values of one run.
+
+    ``terminated_at`` is the time at which the FMU asked to end the run
+    (terminateSimulation), ``terminated_by`` the FMI function that said so; the grid
+    then ends at that time.
+    """
 
     time: np.ndarray
     values: Mapping[str, np.ndarray]
+    terminated_at: float | None = None
+    terminated_by: str | None = None
 
 
 class Engine(ABC):
@@ -78,17 +92,25 @@ class Engine(ABC):
         The opened FMU.
     interface
         The interface to run.
+    reuse
+        ``"fresh"``: every run gets a new instance (freed and instantiated again from
+        the loaded library); ``"reset"``: the instance is reset between runs.
     """
 
     name: ClassVar[str]
 
-    def __init__(self, package: FmuPackage, interface: Interface) -> None:
+    def __init__(self, package: FmuPackage, interface: Interface, reuse: Reuse = "fresh") -> None:
         self.package = package
         self.interface = interface
+        self.reuse: Reuse = reuse
 
     @abstractmethod
     def run(self, spec: RunSpec) -> RawResult:
         """Run once; raise :class:`railval.errors.SimulationError` on failure."""
+
+    def loaded(self) -> Any:
+        """The loaded binary (loading it now if needed); ``None`` for an engine without one."""
+        return None
 
     @abstractmethod
     def instantiate(self) -> None:

@@ -16,11 +16,12 @@ from typing import Any
 import numpy as np
 from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
-from fmpy.simulation import instantiate_fmu
+from fmpy.simulation import Input
 
 from railval.errors import FmuError, SimulationError
+from railval.fmu import binding
 from railval.fmu.description import Interface
-from railval.fmu.engine import Engine, RawResult, RunSpec, register
+from railval.fmu.engine import Engine, RawResult, Reuse, RunSpec, register
 from railval.fmu.package import FmuPackage
 
 log = logging.getLogger(__name__)
@@ -40,8 +41,8 @@ class FmpyEngine(Engine):
 
     name = "fmpy"
 
-    def __init__(self, package: FmuPackage, interface: Interface) -> None:
-        super().__init__(package, interface)
+    def __init__(self, package: FmuPackage, interface: Interface, reuse: Reuse = "fresh") -> None:
+        super().__init__(package, interface, reuse)
         self._instance: Any = None
         self._used = False
         self.messages: collections.deque[str] = collections.deque(maxlen=8)
@@ -58,19 +59,20 @@ class FmpyEngine(Engine):
             return lambda env, status, category, message: self._record(status, category, message)
         return lambda env, name, status, category, message: self._record(status, category, message)
 
+    def loaded(self) -> Any:
+        if self._instance is None:
+            self._instance = binding.load_library(self.package, self.interface)
+        return self._instance
+
     def instantiate(self) -> None:
-        if self._instance is not None:
+        if self._instance is not None and self._instance.component:
             return
+        self.loaded()
         self.messages.clear()
         try:
-            self._instance = instantiate_fmu(
-                str(self.package.root),
-                self.package.model_description,
-                fmi_type=self.interface,
-                logger=self._logger(),
-            )
-        except OSError as exc:
-            raise FmuError(f"the binary does not load: {exc}", path=self.package.path) from exc
+            binding.instantiate(self._instance, self.interface, self._logger())
+        except FmuError:
+            raise
         except Exception as exc:  # FMPy raises a bare Exception when instantiation fails
             function = (
                 f"fmi3Instantiate{self.interface}"
@@ -87,16 +89,22 @@ class FmpyEngine(Engine):
         self._used = False
 
     def _prepare(self) -> None:
-        if self._instance is None:
+        """A clean instance for the next run: a fresh one, or the old one reset."""
+        if self._instance is None or not self._instance.component:
             self.instantiate()
             return
-        if self._used:
+        if not self._used:
+            return
+        if self.reuse == "reset":
             try:
                 self._instance.reset()
-            except FMICallException:
+                self._used = False
+                return
+            except (FMICallException, FmuError):
                 log.warning("reset failed; creating a fresh instance")
-                self.close()
-                self.instantiate()
+        # free and instantiate again from the loaded library: no re-extraction, no re-parse
+        binding.free_instance(self._instance)
+        self.instantiate()
 
     def run(self, spec: RunSpec) -> RawResult:
         self._prepare()
@@ -127,6 +135,8 @@ class FmpyEngine(Engine):
                 previous_hook(unraisable)
 
         sys.unraisablehook = hook
+        if self.interface == "CoSimulation" and inputs is not None:
+            self._feed_through(inputs)
         try:
             result = simulate_fmu(
                 str(self.package.root),
@@ -172,15 +182,40 @@ class FmpyEngine(Engine):
             ) from exc
         finally:
             sys.unraisablehook = previous_hook
+            self._instance.__dict__.pop("doStep", None)
+        time = np.asarray(result["time"], dtype=float)
+        end = float(time[-1]) if time.size else spec.start_time
+        early = end < spec.stop_time - 1e-9 * max(1.0, abs(spec.stop_time))
         return RawResult(
-            time=np.asarray(result["time"], dtype=float),
+            time=time,
             values={name: np.asarray(result[name], dtype=float) for name in spec.outputs},
+            # FMPy ends the run without an error when the FMU asks to terminate
+            terminated_at=end if early else None,
+            terminated_by="simulate_fmu (FMU asked to terminate)" if early else None,
         )
+
+    def _feed_through(self, inputs: np.ndarray) -> None:
+        """Set the inputs of each new communication point right after ``doStep``, before
+        FMPy records the outputs there, so a direct-feedthrough output sees its own
+        input instead of the previous step's (FMPy itself records them stale)."""
+        fmu = self._instance
+        feed = Input(fmu=fmu, modelDescription=self.package.model_description, signals=inputs)
+        do_step = type(fmu).doStep
+
+        def step_then_set_inputs(
+            currentCommunicationPoint: float, communicationStepSize: float, **kw: Any
+        ) -> Any:
+            result = do_step(fmu, currentCommunicationPoint, communicationStepSize, **kw)
+            feed.apply(currentCommunicationPoint + communicationStepSize, after_event=True)
+            return result
+
+        fmu.doStep = step_then_set_inputs
 
     def close(self) -> None:
         if self._instance is not None:
             try:
-                self._instance.freeInstance()
+                binding.free_instance(self._instance)
+                self._instance.freeLibrary()
             except Exception:
                 log.warning("freeing the FMU instance failed", exc_info=True)
             self._instance = None

@@ -33,7 +33,7 @@ from railval.errors import FmuError, SimulationError
 from railval.fmu import native_kernels as nk
 from railval.fmu import sundials as sd
 from railval.fmu.description import Interface
-from railval.fmu.engine import RawResult, RunSpec, register
+from railval.fmu.engine import RawResult, Reuse, RunSpec, register
 from railval.fmu.fmpy_engine import FmpyEngine
 from railval.fmu.package import FmuPackage
 
@@ -51,11 +51,48 @@ def _segments(times: np.ndarray) -> list[tuple[int, int]]:
     return [(a, b) for a, b in bounds if b > a]
 
 
-def _terminated(function: str, time: float) -> SimulationError:
-    """The error for an FMU that asked to end the simulation (terminateSimulation)."""
-    return SimulationError(
-        "the FMU asked to terminate the simulation", function=function, time=time
-    )
+class _Terminated(Exception):
+    """The FMU asked to end the run at ``time``; ``recorded`` output rows are valid."""
+
+    def __init__(self, function: str, time: float, recorded: int) -> None:
+        super().__init__(function)
+        self.function, self.time, self.recorded = function, time, recorded
+
+
+def held(times: np.ndarray, values: np.ndarray, t: float) -> float:
+    """Zero-order hold: the last sample at or before t (the later one at a repeated time
+    stamp), with FMPy's ``isclose`` tolerance at sample times."""
+    k = int(np.searchsorted(times, t + 1e-9 * max(1.0, abs(t)), side="right")) - 1
+    return float(values[max(k, 0)])
+
+
+def _discrete_changes(spec: RunSpec) -> np.ndarray:
+    """Times inside the run at which a discrete input changes value."""
+    if not spec.discrete_inputs or spec.input_time is None:
+        return np.empty(0)
+    change = np.zeros(spec.input_time.size - 1, dtype=bool)
+    for name in spec.discrete_inputs:
+        change |= np.diff(spec.input_values[name]) != 0
+    times = np.unique(spec.input_time[1:][change])
+    return times[(times > spec.start_time) & (times < spec.stop_time)]
+
+
+class _ExtraOutputs:
+    """Outputs the compiled loops cannot read (Integer, Boolean, Enumeration, Float32, ...),
+    read with FMPy's typed getters and stored as numbers."""
+
+    def __init__(self, fmu: Any, variables: list[Any], rows: int) -> None:
+        self.names = [v.name for v in variables]
+        self.values = np.full((rows, len(variables)), np.nan)
+        self._getters = []
+        fmi3 = not hasattr(fmu, "getInteger")
+        for v in variables:
+            kind = {"Enumeration": "Int64" if fmi3 else "Integer"}.get(v.type, v.type)
+            self._getters.append((getattr(fmu, f"get{kind}"), [v.value_reference]))
+
+    def record(self, row: int) -> None:
+        for k, (getter, vr) in enumerate(self._getters):
+            self.values[row, k] = float(getter(vr)[0])
 
 
 @register
@@ -64,8 +101,8 @@ class NativeEngine(FmpyEngine):
 
     name = "native"
 
-    def __init__(self, package: FmuPackage, interface: Interface) -> None:
-        super().__init__(package, interface)
+    def __init__(self, package: FmuPackage, interface: Interface, reuse: Reuse = "fresh") -> None:
+        super().__init__(package, interface, reuse)
         md = package.model_description
         self._fmi3 = md.fmiVersion.startswith("3")
         self._vrs = {v.name: int(v.valueReference) for v in md.modelVariables}
@@ -80,8 +117,16 @@ class NativeEngine(FmpyEngine):
         self._sundials_errors.append(f"{func.decode()}: {msg.decode()} (code {code})")
 
     # -- common -------------------------------------------------------------------------
+    def _kernel_inputs(self, spec: RunSpec) -> list[str]:
+        """Inputs the kernels set: in Co-Simulation all (discrete ones last, held); in
+        Model Exchange the continuous ones only (discrete ones are set at events)."""
+        continuous = [n for n in spec.input_values if n not in spec.discrete_inputs]
+        if self.interface == "CoSimulation":
+            return continuous + list(spec.discrete_inputs)
+        return continuous
+
     def _buffer(self, spec: RunSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        names = list(spec.input_values)
+        names = self._kernel_inputs(spec)
         times = spec.input_time if spec.input_time is not None and names else np.empty(0)
         ns, nu = times.size, len(names)
         t_off, v_off, _, length = nk.buffer_layout(ns, nu)
@@ -102,7 +147,10 @@ class NativeEngine(FmpyEngine):
         h[nk.H_LO], h[nk.H_HI] = 0, max(ns - 1, 1)
         h[nk.H_NZ] = self._nz
         h[nk.H_FMI3] = int(self._fmi3)
-        h[nk.H_FN : nk.H_FN + 10] = nk.function_addresses(self._fmi3, self._instance.dll)
+        h[nk.H_ND] = len([n for n in names if n in spec.discrete_inputs])
+        h[nk.H_FN : nk.H_FN + 10] = nk.function_addresses(
+            self._fmi3, self._instance, self.interface
+        )
         return buf, vr, times
 
     def _component(self) -> int:
@@ -146,11 +194,21 @@ class NativeEngine(FmpyEngine):
         self._apply_inputs(spec, buf, spec.start_time)
         fmu.exitInitializationMode()
 
-    def _apply_inputs(self, spec: RunSpec, buf: np.ndarray, t: float) -> None:
-        if not spec.input_values:
+    def _apply_inputs(
+        self, spec: RunSpec, buf: np.ndarray, t: float, names: list[str] | None = None
+    ) -> None:
+        """Set ``names`` (default all inputs) to their values at t: continuous ones
+        interpolated, discrete ones held from the last sample at or before t."""
+        names = list(spec.input_values) if names is None else names
+        if not names:
             return
-        names = list(spec.input_values)
-        values = [float(np.interp(t, spec.input_time, spec.input_values[n])) for n in names]  # type: ignore[arg-type]
+        assert spec.input_time is not None
+        values = [
+            held(spec.input_time, spec.input_values[n], t)
+            if n in spec.discrete_inputs
+            else float(np.interp(t, spec.input_time, spec.input_values[n]))
+            for n in names
+        ]
         vrs = [self._vrs[n] for n in names]
         if self._fmi3:
             self._instance.setFloat64(vrs, values)
@@ -180,12 +238,12 @@ class NativeEngine(FmpyEngine):
         return bool(terminate), next_time
 
     def run(self, spec: RunSpec) -> RawResult:
-        types = {v.name: v.type for v in self.package.model_description.modelVariables}
-        not_real = [n for n in spec.outputs if types.get(n) not in ("Real", "Float64")]
-        if not_real:
+        variables = self.package.description.variable_map()
+        arrays = [n for n in spec.outputs if variables[n].dimensions]
+        if arrays:
             raise FmuError(
-                "engine native records Real/Float64 variables only; use engine fmpy for "
-                f"{', '.join(not_real)}",
+                "engine native records scalar variables only; use engine fmpy (or auto) "
+                f"for the arrays {', '.join(arrays)}",
                 path=self.package.path,
             )
         self._prepare()
@@ -198,14 +256,22 @@ class NativeEngine(FmpyEngine):
         n_out = math.ceil((spec.stop_time - spec.start_time) / spec.output_interval - 1e-9)
         times = spec.start_time + spec.output_interval * np.arange(n_out + 1)
         times[-1] = spec.stop_time
-        out_vr = np.array([self._vrs[n] for n in spec.outputs], dtype=np.uint32)
+        # Real/Float64 outputs are read by the compiled loops; others (Integer, Boolean,
+        # Enumeration, Float32, ...) by FMPy's getters at each output point
+        reals = [n for n in spec.outputs if variables[n].type in ("Real", "Float64")]
+        others = [n for n in spec.outputs if n not in reals]
+        out_vr = np.array([self._vrs[n] for n in reals], dtype=np.uint32)
         out = np.full((n_out + 1, out_vr.size), np.nan)
+        extra = _ExtraOutputs(self._instance, [variables[n] for n in others], n_out + 1)
+        terminated: _Terminated | None = None
         try:
             self._initialize(spec, buf)
             if self.interface == "CoSimulation":
-                self._run_cs(spec, kernels, buf, out, out_vr, n_out)
+                self._run_cs(spec, kernels, buf, out, out_vr, n_out, extra)
             else:
-                self._run_me(spec, kernels, buf, out, out_vr, times)
+                self._run_me(spec, kernels, buf, out, out_vr, times, extra)
+        except _Terminated as exc:
+            terminated = exc
         except SimulationError:
             raise
         except FmuError:
@@ -220,7 +286,22 @@ class NativeEngine(FmpyEngine):
             ) from exc
         finally:
             del vr  # kept alive until here: the kernels read it through its address
-        return RawResult(times, {n: out[:, k].copy() for k, n in enumerate(spec.outputs)})
+        values = {n: out[:, k].copy() for k, n in enumerate(reals)}
+        values.update(zip(others, extra.values.T, strict=True))
+        values = {n: values[n] for n in spec.outputs}
+        if terminated is None:
+            return RawResult(times, values)
+        # the samples up to the time the FMU ended the run (the last one recorded)
+        keep = int(
+            np.searchsorted(times, terminated.time + 1e-9 * max(1.0, terminated.time), side="right")
+        )
+        keep = max(1, min(keep, terminated.recorded))
+        return RawResult(
+            times[:keep],
+            {n: v[:keep] for n, v in values.items()},
+            terminated_at=terminated.time,
+            terminated_by=terminated.function,
+        )
 
     # -- Co-Simulation ------------------------------------------------------------------
     def _run_cs(
@@ -231,6 +312,7 @@ class NativeEngine(FmpyEngine):
         out: np.ndarray,
         out_vr: np.ndarray,
         n_out: int,
+        extra: _ExtraOutputs,
     ) -> None:
         step = spec.communication_step or spec.output_interval
         n_sub = max(1, round(spec.output_interval / step))
@@ -240,29 +322,38 @@ class NativeEngine(FmpyEngine):
                 f"communication step {step:g} s"
             )
         out[0] = self._get_outputs([int(v) for v in out_vr])
+        extra.record(0)
         flags = np.zeros(4, dtype=np.int64)
-        done, flag = kernels.cs_loop(
-            buf,
-            spec.start_time,
-            spec.stop_time,
-            spec.output_interval / n_sub,
-            n_sub,
-            n_out,
-            out,
-            out_vr,
-            flags,
-        )
-        if flag == nk.FAILED:
-            self._raise(buf, "FMI call failed", "DoStep")
-        if flag == nk.TERMINATE:
-            if self._fmi3:  # lastSuccessfulTime, written by fmi3DoStep into flags[3]
-                raise _terminated("fmi3DoStep", float(flags.view(np.float64)[3]))
-            raise SimulationError(
-                "the FMU discarded a communication step (fmi2Discard): it asks to end the "
-                "simulation or cannot continue",
-                function="fmi2DoStep",
-                time=spec.start_time + done * spec.output_interval,
+        # with outputs the compiled loop cannot read, it returns after every output point
+        chunk = 1 if extra.names else n_out
+        i = 0
+        while i < n_out:
+            done, flag = kernels.cs_loop(
+                buf,
+                spec.start_time,
+                spec.stop_time,
+                spec.output_interval / n_sub,
+                n_sub,
+                i,
+                min(i + chunk, n_out),
+                out,
+                out_vr,
+                flags,
             )
+            if flag == nk.FAILED:
+                self._raise(buf, "FMI call failed", "DoStep")
+            if flag == nk.TERMINATE:
+                if self._fmi3:  # lastSuccessfulTime, written by fmi3DoStep into flags[3]
+                    raise _Terminated("fmi3DoStep", float(flags.view(np.float64)[3]), done + 1)
+                # fmi2Discard: an FMI 2 slave that asks to end the run or cannot continue
+                raise _Terminated(
+                    "fmi2DoStep (fmi2Discard)",
+                    spec.start_time + done * spec.output_interval,
+                    done + 1,
+                )
+            for row in range(i + 1, done + 1):
+                extra.record(row)
+            i = done
         self._instance.terminate()
 
     # -- Model Exchange -----------------------------------------------------------------
@@ -274,14 +365,19 @@ class NativeEngine(FmpyEngine):
         out: np.ndarray,
         out_vr: np.ndarray,
         times: np.ndarray,
+        extra: _ExtraOutputs,
     ) -> None:
         fmu = self._instance
         terminate, next_event = self._event_iteration()
         if terminate:
-            raise _terminated("event update during initialisation", spec.start_time)
+            raise _Terminated("event update during initialisation", spec.start_time, 1)
         fmu.enterContinuousTimeMode()
         out_list = [int(v) for v in out_vr]
         out[0] = self._get_outputs(out_list)
+        extra.record(0)
+        # discrete inputs change only at events: the sample times where one changes
+        input_events = _discrete_changes(spec)
+        recorded = 1
         h = buf[: nk.HEADER].view(np.int64)
         ns = int(h[nk.H_NS])
         t_inputs = buf[nk.HEADER : nk.HEADER + ns]
@@ -337,36 +433,53 @@ class NativeEngine(FmpyEngine):
                     stop = min(stop, float(discontinuities[k]))
                 if next_event is not None and next_event > t + eps:
                     stop = min(stop, next_event)
+                k_in = int(np.searchsorted(input_events, t + eps, side="right"))
+                if k_in < input_events.size:
+                    stop = min(stop, float(input_events[k_in]))
                 sd.CVodeSetStopTime(mem, stop)
                 rows = np.flatnonzero((times > t + eps) & (times <= stop + eps))
                 targets = times[rows]
                 if rows.size == 0 or targets[-1] < stop - eps:
                     targets = np.append(targets, stop)
                     rows = np.append(rows, -1)
+                if extra.names:  # back to Python after every output point
+                    targets, rows = targets[:1], rows[:1]
                 j, flag = kernels.me_loop(
                     buf, mem.value, y, tret, targets, rows, out, out_vr, flags
                 )
                 if flag < 0:
                     self._raise(buf, "the solver failed", "CVode")
                 t = float(tret[0])
+                for row in rows[:j]:
+                    if row >= 0:
+                        extra.record(int(row))
+                        recorded = int(row) + 1
                 if flag == nk.TERMINATE:
-                    raise _terminated("CompletedIntegratorStep", t)
+                    raise _Terminated("CompletedIntegratorStep", t, recorded)
                 time_event = next_event is not None and abs(t - next_event) <= eps
-                if flag in (2, nk.STEP_EVENT) or time_event:
+                input_event = k_in < input_events.size and abs(t - input_events[k_in]) <= eps
+                if flag in (2, nk.STEP_EVENT) or time_event or input_event:
                     fmu.enterEventMode()
+                    if input_event:
+                        self._apply_inputs(spec, buf, t, list(spec.discrete_inputs))
                     terminate, next_event = self._event_iteration()
                     if terminate:
-                        raise _terminated("event update", t)
+                        raise _Terminated("event update", t, recorded)
                     fmu.enterContinuousTimeMode()
                     self._read_states(y)
+                    at = j if flag == 2 else j - 1  # the output row at t, if any
                     if (
-                        flag == 2
-                        and j < targets.size
-                        and rows[j] >= 0
-                        and abs(t - targets[j]) <= eps
+                        (flag == 2 or input_event)
+                        and 0 <= at < targets.size
+                        and rows[at] >= 0
+                        and abs(t - targets[at]) <= eps
                     ):
-                        out[rows[j]] = self._get_outputs(out_list)
-                if flag != 0 or time_event or t < spec.stop_time - eps:
+                        # outputs at an event instant: after the event (right-continuous)
+                        out[rows[at]] = self._get_outputs(out_list)
+                        extra.record(int(rows[at]))
+                        recorded = max(recorded, int(rows[at]) + 1)
+                segment_end = abs(t - stop) <= eps
+                if flag != 0 or time_event or (segment_end and t < spec.stop_time - eps):
                     sd.CVodeReInit(mem, t, y)
             fmu.terminate()
         finally:

@@ -33,6 +33,7 @@ from railval.fmu import sundials
 )
 F_ERR_TIME = 12  # float64 slot: time of the failure
 H_FMI3 = 13  # 1 for FMI 3.0
+H_ND = 14  # the last H_ND of the H_NU inputs are discrete: held (zero-order hold)
 H_FN = 16  # function addresses start here
 (
     FN_SET_TIME,
@@ -100,8 +101,9 @@ def buffer_layout(n_samples: int, n_inputs: int) -> tuple[int, int, int, int]:
     return times, values, scratch, scratch + max(n_inputs, 1)
 
 
-def function_addresses(fmi3: bool, dll: Any) -> list[int]:
-    """Addresses of the functions the kernels call, in FN_* order."""
+def function_addresses(fmi3: bool, fmu: Any, interface: str) -> list[int]:
+    """Addresses of the functions the kernels call, in FN_* order; 0 for a function the
+    interface does not use (a Co-Simulation-only FMU exports no ``SetTime``)."""
     p = "fmi3" if fmi3 else "fmi2"
     names = [
         f"{p}SetTime",
@@ -113,7 +115,17 @@ def function_addresses(fmi3: bool, dll: Any) -> list[int]:
         f"{p}CompletedIntegratorStep",
         f"{p}DoStep",
     ]
-    addresses = [ctypes.cast(dll[name], c_void_p).value or 0 for name in names]
+    used = {
+        "ModelExchange": set(names) - {f"{p}DoStep"},
+        "CoSimulation": {names[1], names[2], f"{p}DoStep"},
+    }[interface]
+    missing = set(getattr(fmu, "missing_functions", ()))
+    addresses = [
+        ctypes.cast(fmu.dll[name], c_void_p).value or 0
+        if name in used and name not in missing
+        else 0
+        for name in names
+    ]
     addresses.append(sundials.address(sundials.N_VGetArrayPointer))
     addresses.append(sundials.address(sundials.CVode))
     return addresses
@@ -243,8 +255,17 @@ def _interpolate(h, f, t):  # type: ignore[no-untyped-def]
         # FMPy's weights, so that Co-Simulation inputs match engine "fmpy" bit for bit
         w0 = min(max((t1 - t) / (t1 - t0), 0.0), 1.0)  # no extrapolation
     w1 = 1.0 - w0
-    for j in range(nu):
+    nc = nu - h[H_ND]
+    for j in range(nc):
         f[ub + j] = w0 * f[vb + k * nu + j] + w1 * f[vb + (k + 1) * nu + j]
+    if nc < nu:
+        # discrete inputs: the last sample at or before t (within FMPy's isclose tolerance,
+        # so that a communication point a few ulps before a sample takes that sample)
+        d = k
+        while d < hi and f[tb + d + 1] - t <= 1e-9 * max(abs(t), abs(f[tb + d + 1])):
+            d += 1
+        for j in range(nc, nu):
+            f[ub + j] = f[vb + d * nu + j]
     return h[H_BUF] + 8 * ub
 
 
@@ -379,15 +400,18 @@ def me_loop(buf, mem, y, tret, targets, rows, out, out_vr, flags):  # type: igno
 
 
 @njit(cache=True)
-def cs_loop(buf, start, stop, step, n_sub, n_out, out, out_vr, flags):  # type: ignore[no-untyped-def]
-    """Communication steps up to ``stop``; inputs interpolated at each step's start
-    (right-continuous at input discontinuities)."""
+def cs_loop(buf, start, stop, step, n_sub, i0, i1, out, out_vr, flags):  # type: ignore[no-untyped-def]
+    """Communication steps of the output intervals i0 .. i1 - 1, up to ``stop``; inputs
+    interpolated at each step's start (right-continuous at input discontinuities), and
+    set again at each output point before its outputs are read, so that a
+    direct-feedthrough output sees the input of its own time."""
     h = buf[:HEADER].view(np.int64)
     comp = h[H_COMP]
     nvar = out_vr.size
     nu = h[H_NU]
     do_step = h[H_FN + FN_DO_STEP]
-    for i in range(n_out):
+    for i in range(i0, i1):
+        t_next = start
         for s in range(n_sub):
             t = start + (i * n_sub + s) * step
             if t >= stop:
@@ -395,6 +419,7 @@ def cs_loop(buf, start, stop, step, n_sub, n_out, out, out_vr, flags):  # type: 
             # the step as the difference of communication points, as FMPy computes it; the
             # last one ends at the stop time
             h_step = min(start + (i * n_sub + s + 1) * step, stop) - t
+            t_next = t + h_step
             if nu > 0:
                 u = _interpolate(h, buf, t)
                 status = _set_reals(h, comp, h[H_VR], nu, u)
@@ -414,11 +439,17 @@ def cs_loop(buf, start, stop, step, n_sub, n_out, out, out_vr, flags):  # type: 
                 return i, FAILED
             if _terminate_requested(h, flags):
                 return i, TERMINATE
+        if nu > 0:
+            u = _interpolate(h, buf, t_next)
+            status = _set_reals(h, comp, h[H_VR], nu, u)
+            if status > 1:
+                _fail(h, buf, ERR_SET_INPUTS, status, t_next)
+                return i, FAILED
         status = _get_reals(h, comp, out_vr.ctypes.data, nvar, out.ctypes.data + 8 * nvar * (i + 1))
         if status > 1:
             _fail(h, buf, ERR_GET_OUTPUTS, status, start + (i + 1) * n_sub * step)
             return i, FAILED
-    return n_out, 0
+    return i1, 0
 
 
 class Kernels(NamedTuple):

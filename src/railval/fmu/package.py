@@ -8,6 +8,7 @@ temporary folder on :meth:`close`.
 from __future__ import annotations
 
 import logging
+import re
 import shutil
 import sys
 import tempfile
@@ -43,17 +44,25 @@ def binary_path(root: Path, fmi_version: str, model_identifier: str) -> Path:
     )
 
 
-def read_description(source: Path, *, origin: Path | None = None) -> Any:
+def read_description(source: Path, *, origin: Path | None = None, validate: bool = True) -> Any:
     """Parse ``modelDescription.xml`` of an FMU archive or folder, as FMPy's object.
 
     Raises
     ------
     FmuError
-        When the XML is missing, malformed or invalid against the FMI schema.
+        When the XML is missing, malformed, of an unsupported FMI version, or (with
+        ``validate``) invalid against the FMI schema.
     """
     origin = origin or source
+    version = _declared_version(source)
+    if version is not None and version.startswith("1."):
+        raise FmuError(
+            f"FMI {version} is not supported: railval runs FMI 2.0 and 3.0 FMUs; export "
+            "the model as FMI 2.0 or 3.0 (every current tool can)",
+            path=origin,
+        )
     try:
-        return read_model_description(str(source), validate=True)
+        return read_model_description(str(source), validate=validate)
     except FileNotFoundError as exc:
         raise FmuError("not a valid FMU: modelDescription.xml is missing", path=origin) from exc
     except KeyError as exc:  # zip without modelDescription.xml
@@ -65,6 +74,30 @@ def read_description(source: Path, *, origin: Path | None = None) -> Any:
         ) from exc
 
 
+def _declared_version(source: Path) -> str | None:
+    """``fmiVersion`` of the root element, read without parsing the whole description."""
+    try:
+        if source.is_dir():
+            head = (source / "modelDescription.xml").read_bytes()[:4096]
+        else:
+            with zipfile.ZipFile(source) as archive:
+                with archive.open("modelDescription.xml") as f:
+                    head = f.read(4096)
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+    match = re.search(rb'fmiVersion\s*=\s*["\']([^"\']*)["\']', head)
+    return match.group(1).decode(errors="replace") if match else None
+
+
+def schema_problems(source: Path) -> list[str]:
+    """FMI schema problems of ``modelDescription.xml`` (empty when it validates)."""
+    try:
+        read_model_description(str(source), validate=True)
+    except Exception as exc:  # as in read_description
+        return [str(p) for p in getattr(exc, "problems", [])] or [str(exc)]
+    return []
+
+
 class FmuPackage:
     """An FMU opened for use: extracted once, described once.
 
@@ -72,14 +105,25 @@ class FmuPackage:
     ----------
     path
         A ``.fmu`` file or an unpacked FMU folder.
+    validate
+        Refuse a ``modelDescription.xml`` that fails FMI schema validation; with
+        ``False`` the problems are kept in :attr:`warnings` and FMPy's parser decides.
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, validate: bool = True) -> None:
         self.path = Path(path)
         self._tempdir: Path | None = None
+        self.warnings: list[str] = []
         try:
             self.root = self._unpack()
-            self.model_description = read_description(self.root, origin=self.path)
+            self.model_description = read_description(
+                self.root, origin=self.path, validate=validate
+            )
+            if not validate:
+                self.warnings += [
+                    f"modelDescription.xml (not validated, as asked): {p}"
+                    for p in schema_problems(self.root)
+                ]
             self.description: FmuDescription = describe(
                 self.model_description, has_sources=(self.root / "sources").is_dir()
             )
@@ -121,8 +165,12 @@ class FmuPackage:
         """
         offered = self.description.interfaces
         if not offered:
+            scheduled = getattr(self.model_description, "scheduledExecution", None) is not None
             raise FmuError(
-                "the FMU offers neither Model Exchange nor Co-Simulation", path=self.path
+                "the FMU offers only FMI 3 Scheduled Execution, which railval does not support"
+                if scheduled
+                else "the FMU offers neither Model Exchange nor Co-Simulation",
+                path=self.path,
             )
         if interface is None:
             return "ModelExchange" if "ModelExchange" in offered else "CoSimulation"
@@ -138,15 +186,18 @@ class FmuPackage:
             )
         return interface
 
-    def runnable_problems(self, interface: Interface) -> list[str]:
+    def runnable_problems(
+        self, interface: Interface, *, allow_execution_tool: bool = False
+    ) -> list[str]:
         """Why this FMU cannot run here with ``interface`` (empty when it can)."""
         problems = []
         desc = self.description
-        if interface in desc.needs_execution_tool:
+        if interface in desc.needs_execution_tool and not allow_execution_tool:
             problems.append(
                 f'{interface} has needsExecutionTool="true": the FMU needs its authoring tool '
-                "(and possibly its licence) at run time, which railval cannot provide; ask the "
-                "supplier for a stand-alone export"
+                "(and possibly its licence) at run time; ask the supplier for a stand-alone "
+                "export, or, where the tool is installed, allow it with "
+                "--allow-execution-tool (allow_execution_tool = true in case.toml)"
             )
         library = binary_path(self.root, desc.fmi_version, desc.model_identifiers[interface])
         if not library.is_file():
@@ -162,9 +213,9 @@ class FmuPackage:
                 )
         return problems
 
-    def require_runnable(self, interface: Interface) -> None:
+    def require_runnable(self, interface: Interface, *, allow_execution_tool: bool = False) -> None:
         """Raise :class:`FmuError` listing every reason the FMU cannot run."""
-        problems = self.runnable_problems(interface)
+        problems = self.runnable_problems(interface, allow_execution_tool=allow_execution_tool)
         if problems:
             raise FmuError("cannot run this FMU", path=self.path, problems=problems)
 

@@ -21,15 +21,52 @@ import numpy as np
 import pandas as pd
 
 from railval.errors import FmuError, SimulationError, UnknownVariableError, unknown_name_message
+from railval.fmu import binding
 from railval.fmu import fmpy_engine as _fmpy_engine  # noqa: F401 - registers engine "fmpy"
 from railval.fmu import native_engine as _native_engine  # noqa: F401 - registers "native"
 from railval.fmu.description import FmuDescription, Interface, Variable
-from railval.fmu.engine import ENGINES, Engine, RawResult, RunSpec
+from railval.fmu.engine import ENGINES, REUSE_POLICIES, Engine, RawResult, Reuse, RunSpec
 from railval.fmu.package import FmuPackage
 
 log = logging.getLogger(__name__)
 
-DEFAULT_ENGINE = "native"
+DEFAULT_ENGINE = "auto"
+
+
+@dataclass(frozen=True)
+class ResetCheck:
+    """Outcome of the reset self-test: a run after ``reset()`` against a fresh run."""
+
+    identical: bool
+    detail: str
+
+
+def compare_runs(first: RawResult, second: RawResult) -> ResetCheck:
+    """Bit-for-bit comparison of two runs of the same spec."""
+    if first.time.shape != second.time.shape or not np.array_equal(first.time, second.time):
+        return ResetCheck(False, "the run after reset() has another time grid")
+    for name, values in first.values.items():
+        a, b = np.asarray(values, dtype=float), np.asarray(second.values[name], dtype=float)
+        if not np.array_equal(a, b, equal_nan=True):
+            spread = float(np.nanmax(a) - np.nanmin(a)) if a.size else 0.0
+            worst = float(np.nanmax(np.abs(a - b)))
+            share = f", {100 * worst / spread:.3g} % of its range" if spread > 0 else ""
+            return ResetCheck(
+                False,
+                f"reset() does not restore the FMU's state ('{name}' differs from a fresh "
+                f"run by up to {worst:.6g}{share})",
+            )
+    return ResetCheck(True, "a run after reset() equals a fresh run bit for bit")
+
+
+def choose_engine(description: FmuDescription, engine: str) -> tuple[str, str]:
+    """The engine to use and why (``auto``: native where it supports the FMU)."""
+    if engine != "auto":
+        return engine, "as asked"
+    arrays = [v.name for v in description.variables if v.dimensions and v.causality == "output"]
+    if arrays:
+        return "fmpy", f"outputs {', '.join(arrays[:3])} are arrays, which native does not record"
+    return "native", "native supports this FMU"
 
 
 @dataclass(frozen=True)
@@ -44,12 +81,19 @@ class SimulationResult:
         Unit of every column (``""`` where the FMU declares none).
     engine, interface
         What produced the result.
+    warnings
+        What the run could not do as asked (skipped String outputs, an early end).
+    terminated_at
+        Time at which the FMU ended the run before the stop time (``strict=False``
+        only), else ``None``. [s]
     """
 
     signals: pd.DataFrame
     units: Mapping[str, str] = field(default_factory=dict)
     engine: str = ""
     interface: str = ""
+    warnings: tuple[str, ...] = ()
+    terminated_at: float | None = None
 
 
 def first_non_finite(raw: RawResult) -> tuple[str, float] | None:
@@ -65,10 +109,12 @@ def first_non_finite(raw: RawResult) -> tuple[str, float] | None:
 class Fmu:
     """An FMU ready to be run, section after section.
 
-    The FMU is extracted and its model description parsed once; one instance is
-    created on first use and reused (``reset``) for every later run, as vendor FMUs
-    often allow only one instance per process. Use it as a context manager, or call
-    :meth:`close`.
+    The FMU is extracted, its model description parsed and its binary loaded once.
+    Every run gets a **fresh instance** (freed and instantiated again from the loaded
+    binary) unless ``reuse="reset"`` is asked for; then the instance is reset between
+    runs, but only after a self-test on the first run (run, reset, run again) found the
+    two runs identical; otherwise railval warns and keeps fresh instances. Use it as a
+    context manager, or call :meth:`close`.
 
     Parameters
     ----------
@@ -77,13 +123,23 @@ class Fmu:
     interface
         ``"ModelExchange"`` or ``"CoSimulation"``; default Model Exchange when offered.
     engine
-        Name of the engine (see :func:`railval.fmu.engine_names`).
+        ``"auto"`` (native where it supports the FMU and the outputs, else ``fmpy``),
+        ``"native"`` or ``"fmpy"``; :attr:`engine_reason` says why ``auto`` chose.
+    reuse
+        ``"fresh"`` (default) or ``"reset"``.
+    allow_execution_tool
+        Run an FMU whose interface declares ``needsExecutionTool="true"`` (the tool must
+        then be installed where the FMU runs); refused otherwise.
+    validate
+        Validate ``modelDescription.xml`` against the FMI schema; with ``False`` schema
+        errors become :attr:`warnings`.
 
     Raises
     ------
     FmuError
         The file is not a valid FMU, has no binary for this platform, needs its
-        authoring tool, or does not offer the interface.
+        authoring tool, is of an unsupported FMI version or interface, lacks a C function
+        the run needs, or does not offer the interface.
     """
 
     def __init__(
@@ -92,18 +148,32 @@ class Fmu:
         *,
         interface: Interface | None = None,
         engine: str = DEFAULT_ENGINE,
+        reuse: Reuse = "fresh",
+        allow_execution_tool: bool = False,
+        validate: bool = True,
     ) -> None:
-        if engine not in ENGINES:
-            raise FmuError(unknown_name_message("engine", engine, ENGINES))
-        self.package = FmuPackage(path)
+        if engine != "auto" and engine not in ENGINES:
+            raise FmuError(unknown_name_message("engine", engine, ["auto", *ENGINES]))
+        if reuse not in REUSE_POLICIES:
+            raise FmuError(unknown_name_message("reuse policy", reuse, REUSE_POLICIES))
+        self.package = FmuPackage(path, validate=validate)
+        self.warnings: list[str] = list(self.package.warnings)
         try:
             self.interface: Interface = self.package.choose_interface(interface)
-            self.package.require_runnable(self.interface)
-            self._engine: Engine = ENGINES[engine](self.package, self.interface)
+            self.package.require_runnable(self.interface, allow_execution_tool=allow_execution_tool)
+            if self.interface in self.package.description.needs_execution_tool:
+                self.warnings.append(
+                    'the FMU declares needsExecutionTool="true": its authoring tool must be '
+                    "installed (and licensed) where it runs"
+                )
+            self.variables: dict[str, Variable] = self.package.description.variable_map()
+            name, self.engine_reason = choose_engine(self.package.description, engine)
+            self._engine: Engine = ENGINES[name](self.package, self.interface, "fresh")
         except BaseException:
             self.package.close()
             raise
-        self.variables: dict[str, Variable] = self.package.description.variable_map()
+        self.reuse: Reuse = reuse
+        self.reset_check: ResetCheck | None = None
 
     @property
     def description(self) -> FmuDescription:
@@ -137,6 +207,8 @@ class Fmu:
                 problems.append(unknown_name_message("input", name, real_inputs))
             elif not var.is_real:
                 problems.append(f"input '{name}' is of type {var.type}; only real inputs are fed")
+            elif var.dimensions:
+                problems.append(f"input '{name}' is an array; only scalar inputs are fed")
         for name in outputs:
             if name not in self.variables:
                 problems.append(unknown_name_message("output", name, names))
@@ -199,6 +271,7 @@ class Fmu:
         absolute_tolerance: float | None = None,
         max_step: float | None = None,
         communication_step: float | None = None,
+        strict: bool = True,
     ) -> SimulationResult:
         """Run the FMU once.
 
@@ -228,6 +301,10 @@ class Fmu:
         communication_step
             Co-Simulation communication step [s] (engine ``native``; must divide
             ``output_interval``; default ``output_interval``).
+        strict
+            An FMU that ends the run before ``stop_time`` (terminateSimulation) is a
+            :class:`SimulationError`; with ``False`` the samples up to that time are
+            returned, with a warning and :attr:`SimulationResult.terminated_at`.
 
         Returns
         -------
@@ -258,15 +335,22 @@ class Fmu:
                 f"the run ({start_time:g} .. {stop_time:g} s) is not a whole number of output "
                 f"intervals of {output_interval:g} s"
             )
-        output_names = (
+        requested = (
             tuple(outputs) if outputs is not None else tuple(self.description.names("output"))
         )
         start_values = dict(start_values or {})
         self.check_names(
             inputs=[] if inputs is None else [str(c) for c in inputs.columns],
-            outputs=output_names,
+            outputs=requested,
             start_values=list(start_values),
         )
+        warnings = list(self.warnings)
+        skipped = [n for n in requested if not self.variables[n].is_numeric]
+        if skipped:
+            warnings.append(
+                "not recorded (String/Binary values are not numbers): " + ", ".join(skipped)
+            )
+        output_names = tuple(n for n in requested if n not in skipped)
         input_time, input_values = (
             (None, {}) if inputs is None else self._input_arrays(inputs, start_time, stop_time)
         )
@@ -277,40 +361,106 @@ class Fmu:
             outputs=output_names,
             input_time=input_time,
             input_values=input_values,
+            discrete_inputs=tuple(
+                n for n in input_values if self.variables[n].variability == "discrete"
+            ),
             start_values=start_values,
             relative_tolerance=relative_tolerance,
             absolute_tolerance=absolute_tolerance,
             max_step=max_step,
             communication_step=communication_step,
         )
-        raw = self._engine.run(spec)
-        self._check_result(raw, spec)
-        signals = pd.DataFrame(dict(raw.values), index=pd.Index(raw.time, name="time"))
-        units = {n: self.variables[n].unit or "" for n in output_names}
+        raw = self._run(spec)
+        terminated_at = self._check_result(raw, spec, strict=strict)
+        if terminated_at is not None:
+            warnings.append(
+                f"the FMU ended the run at t = {terminated_at:.6g} s, before the stop time "
+                f"{spec.stop_time:.6g} s; samples up to then are returned"
+            )
+        columns: dict[str, np.ndarray] = {}
+        units: dict[str, str] = {}
+        for name in output_names:
+            values = np.asarray(raw.values[name], dtype=float)
+            unit = self.variables[name].unit or ""
+            if values.ndim == 1:
+                columns[name], units[name] = values, unit
+                continue
+            flat = values.reshape(values.shape[0], -1)  # arrays: one column per element
+            for k in range(flat.shape[1]):
+                columns[f"{name}[{k + 1}]"], units[f"{name}[{k + 1}]"] = flat[:, k], unit
+        signals = pd.DataFrame(columns, index=pd.Index(raw.time, name="time"))
         return SimulationResult(
-            signals=signals, units=units, engine=self._engine.name, interface=self.interface
+            signals=signals,
+            units=units,
+            engine=self._engine.name,
+            interface=self.interface,
+            warnings=tuple(warnings),
+            terminated_at=terminated_at,
         )
 
-    def _check_result(self, raw: RawResult, spec: RunSpec) -> None:
+    def _run(self, spec: RunSpec) -> RawResult:
+        """One run under the reuse policy; the first run under ``reset`` is the self-test."""
+        if self.reuse == "fresh" or self.reset_check is not None:
+            return self._engine.run(spec)
+        first = self._engine.run(spec)
+        self.reset_check = self.check_reset(spec, first)
+        if self.reset_check.identical:
+            self._engine.reuse = "reset"
+        else:
+            message = (
+                f"reset() is not used: {self.reset_check.detail}; every run gets a fresh instance"
+            )
+            log.warning("%s: %s", self.package.path, message)
+            self.warnings.append(message)
+        return first
+
+    def check_reset(self, spec: RunSpec, fresh: RawResult | None = None) -> ResetCheck:
+        """Run ``spec`` on a fresh instance, reset it, run again and compare bit for bit."""
+        reset_name = binding.RESET[self.description.fmi_version[0]]
+        engine = self._engine
+        library = engine.loaded()
+        if library is None or not binding.exports(library, reset_name):
+            return ResetCheck(False, f"the binary does not export {reset_name}")
+        if fresh is None:
+            engine.reuse = "fresh"
+            fresh = engine.run(spec)
+        engine.reuse = "reset"
+        try:
+            again = engine.run(spec)
+        except (SimulationError, FmuError) as exc:
+            return ResetCheck(False, f"the run after reset() failed: {exc}")
+        finally:
+            engine.reuse = "fresh"
+        return compare_runs(fresh, again)
+
+    def _check_result(self, raw: RawResult, spec: RunSpec, *, strict: bool) -> float | None:
+        """Raise on a failed run; return the time of an accepted early end, else None."""
         function = (
             "fmi3GetFloat64" if self.description.fmi_version.startswith("3") else ("fmi2GetReal")
         )
         if raw.time.size == 0:
             raise SimulationError("the run returned no samples", function="simulate")
         end = float(raw.time[-1])
-        # FMPy's timeout and an FMU's terminateSimulation both end a run early, silently
-        if not math.isclose(end, spec.stop_time, rel_tol=1e-9, abs_tol=1e-6 * spec.output_interval):
-            raise SimulationError(
-                f"the run stopped early: last sample at {end:.6g} s, "
-                f"stop time {spec.stop_time:.6g} s",
-                function="simulate",
-                time=end,
-            )
+        terminated_at = None
+        if raw.terminated_at is not None or not math.isclose(
+            end, spec.stop_time, rel_tol=1e-9, abs_tol=1e-6 * spec.output_interval
+        ):
+            # an FMU's terminateSimulation (and FMPy's timeout) end a run early
+            terminated_at = raw.terminated_at if raw.terminated_at is not None else end
+            if strict:
+                raise SimulationError(
+                    "the FMU asked to terminate the simulation"
+                    if raw.terminated_at is not None
+                    else f"the run stopped early: last sample at {end:.6g} s",
+                    function=raw.terminated_by or "simulate",
+                    time=terminated_at,
+                )
         bad = first_non_finite(raw)
         if bad is not None:
             raise SimulationError(
                 "non-finite output", variable=bad[0], time=bad[1], function=function
             )
+        return terminated_at
 
     def close(self) -> None:
         """Free the instance and remove the temporary extraction folder."""
