@@ -170,12 +170,26 @@ def test_simulate_failure_exits_3(built_fmus: dict[str, Path]) -> None:
     assert "fmi2DoStep" in result.output
 
 
-def test_simulate_fmu_that_terminates_early_exits_3(switch_fmus: dict[str, Path]) -> None:
-    args = ["fmu", "simulate", str(switch_fmus["fmi3"]), "-t", "1", "--set", "t_stop=0.3"]
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("interface", ["ModelExchange", "CoSimulation"])
+def test_simulate_fmu_that_terminates_early(
+    switch_fmus: dict[str, Path], version: str, interface: str, tmp_path: Path
+) -> None:
+    """Without --strict: the samples up to the FMU's end (0.3 s), a warning, exit 0;
+    with --strict: exit 3 naming the time."""
+    out = tmp_path / "early.csv"
+    args = ["fmu", "simulate", str(switch_fmus[version]), "-t", "1", "-d", "0.01",
+            "-i", interface, "--set", "t_stop=0.3", "--out", str(out)]
     result = runner.invoke(app, args)
-    assert result.exit_code == 3, result.output
-    assert "asked to terminate" in result.output and "t = 0.3 s" in result.output
-    assert "Traceback" not in result.output
+    assert result.exit_code == 0, result.output
+    assert "warning" in result.output and "ended the run at t = 0.3 s" in result.output
+    table = pd.read_csv(out, comment="#")
+    assert table.iloc[-1, 0] == pytest.approx(0.3, abs=1e-9)  # time column, nothing after
+    assert len(table) == 31
+    strict = runner.invoke(app, [*args[:-2], "--strict"])
+    assert strict.exit_code == 3, strict.output
+    assert "terminate" in strict.output and "t = 0.3 s" in strict.output
+    assert "Traceback" not in result.output + strict.output
 
 
 def test_simulate_misspelt_names_exit_2(built_fmus: dict[str, Path]) -> None:

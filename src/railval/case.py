@@ -112,6 +112,19 @@ class Case:
     signals: Mapping[str, SignalSpec]
     quantities: Mapping[str, tuple[str, ...]]
     sections: tuple[Section, ...]
+    reuse: str = "fresh"
+    allow_execution_tool: bool = False
+    validate_fmu: bool = True
+
+    def fmu_options(self) -> dict[str, Any]:
+        """Keyword arguments of :class:`railval.fmu.Fmu` for this case."""
+        return {
+            "interface": self.interface,
+            "engine": self.engine,
+            "reuse": self.reuse,
+            "allow_execution_tool": self.allow_execution_tool,
+            "validate": self.validate_fmu,
+        }
 
     def track_file(self, section: Section) -> Path:
         """The section's track file."""
@@ -223,6 +236,14 @@ def load_case(root: str | Path) -> Case:
     except InputError as exc:
         raise CaseError(f"profile: {exc}", path=root) from exc
     fmu_rel = _get(fmu, "path", str, "fmu.", problems, "")
+    engine = _get(fmu, "engine", str, "fmu.", problems, "auto")
+    if engine not in ("auto", "native", "fmpy"):
+        problems.append(f"case.toml: fmu.engine must be auto, native or fmpy, not {engine!r}")
+    reuse = _get(fmu, "reuse", str, "fmu.", problems, "fresh")
+    if reuse not in ("fresh", "reset"):
+        problems.append(f"case.toml: fmu.reuse must be fresh or reset, not {reuse!r}")
+    allow_tool = _get(fmu, "allow_execution_tool", bool, "fmu.", problems, False)
+    validate_fmu = _get(fmu, "validate", bool, "fmu.", problems, True)
     wheelsets = {str(k): float(v) for k, v in config.get("wheelsets", {}).items()}
     if not wheelsets:
         problems.append("case.toml: [wheelsets] lists no wheelset offsets")
@@ -277,7 +298,7 @@ def load_case(root: str | Path) -> Case:
         profile=profile,
         fmu_path=(root / fmu_rel).resolve(),
         interface=fmu.get("interface"),
-        engine=str(fmu.get("engine", "native")),
+        engine=engine,
         start_values=dict(fmu.get("start_values", {})),
         lead_in_m=float(sim.get("lead_in_m", 150.0)),
         output_rate_hz=float(sim.get("output_rate_hz", 200.0)),
@@ -287,6 +308,9 @@ def load_case(root: str | Path) -> Case:
         signals=signals,
         quantities=quantities,
         sections=tuple(sections),
+        reuse=reuse,
+        allow_execution_tool=allow_tool,
+        validate_fmu=validate_fmu,
     )
 
 

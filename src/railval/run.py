@@ -51,6 +51,8 @@ class SectionRun:
     time: np.ndarray
     outputs: dict[str, np.ndarray]
     wall_s: float
+    warnings: tuple[str, ...] = ()
+    engine: str = ""
 
 
 @dataclass
@@ -64,6 +66,7 @@ class RunResult:
     warnings: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     folder: Path | None = None
+    engine_used: str = ""
 
 
 def fmu_outputs(case: Case) -> list[str]:
@@ -76,11 +79,11 @@ def fmu_outputs(case: Case) -> list[str]:
     return names
 
 
-def _init_worker(path: str, interface: str | None, engine: str) -> None:
+def _init_worker(path: str, options: dict[str, Any]) -> None:
     from railval.fmu import Fmu
 
     try:
-        fmu = Fmu(path, interface=interface, engine=engine)  # type: ignore[arg-type]
+        fmu = Fmu(path, **options)
         fmu.instantiate()
         _WORKER["fmu"] = fmu
     except Exception as exc:
@@ -120,6 +123,8 @@ def simulate_section(case: Case, section: Section, fmu: Any) -> SectionRun:
         t[proper] - t[proper][0],
         {c: signals[c].to_numpy()[proper] for c in signals.columns},
         wall,
+        tuple(f"FMU: {w}" for w in result.warnings),
+        f"{result.engine} ({fmu.engine_reason})",
     )
 
 
@@ -137,7 +142,7 @@ def simulate_all(
     if workers <= 1:
         from railval.fmu import Fmu
 
-        with Fmu(fmu_path, interface=case.interface, engine=case.engine) as fmu:  # type: ignore[arg-type]
+        with Fmu(fmu_path, **case.fmu_options()) as fmu:
             for section in case.sections:
                 done[section.id] = simulate_section(case, section, fmu)
                 if progress:
@@ -148,7 +153,7 @@ def simulate_all(
         max_workers=workers,
         mp_context=context,
         initializer=_init_worker,
-        initargs=(str(fmu_path), case.interface, case.engine),
+        initargs=(str(fmu_path), case.fmu_options()),
     ) as pool:
         futures = {pool.submit(_worker_task, case, s): s.id for s in case.sections}
         for future in concurrent.futures.as_completed(futures):
@@ -233,6 +238,8 @@ def run_case(
     simulated = {
         sid: pd.DataFrame(r.outputs, index=pd.Index(r.time, name="time")) for sid, r in runs.items()
     }
+    fmu_messages = [w for s in case.sections for w in runs[s.id].warnings]
+    messages = list(dict.fromkeys([*fmu_messages, *messages]))
     return RunResult(
         case,
         table,
@@ -246,6 +253,7 @@ def run_case(
             "fmu_wall_s": sum(r.wall_s for r in runs.values()),
             "workers": float(workers),
         },
+        engine_used=", ".join(sorted({r.engine for r in runs.values()})),
     )
 
 
@@ -272,6 +280,10 @@ def write_run_folder(result: RunResult) -> Path:
             "fmu": str(case.fmu_path),
             "interface": case.interface,
             "engine": case.engine,
+            "engine_used": result.engine_used,
+            "fmu_options": {
+                k: v for k, v in case.fmu_options().items() if k not in ("interface", "engine")
+            },
             "profile": case.profile.id,
             "profile_origin": list(case.profile.origin),
             "provisional_limits": list(result.method2.provisional_limits),

@@ -248,7 +248,7 @@ def _measure(case: Case, recipe: dict[str, Any], rng: np.random.Generator, progr
     truth_case = dataclasses.replace(case, start_values=truth)
     bandwidth = float(sensor.get("bandwidth_hz", 0.0))  # 0: an ideal sensor
     sos = sps.butter(2, bandwidth, fs=rate, output="sos") if bandwidth > 0 else None
-    with Fmu(prepare_fmu(case), interface=case.interface, engine=case.engine) as fmu:  # type: ignore[arg-type]
+    with Fmu(prepare_fmu(case), **case.fmu_options()) as fmu:
         for section in case.sections:
             values = dict(section.start_values)
             for name, spread in scatter.items():

@@ -115,20 +115,38 @@ def info(fmu: Path = typer.Argument(..., help="A .fmu file or unpacked FMU folde
         console.print(table)
 
 
-@app.command("check")
-def check(fmu: Path = typer.Argument(..., help="A .fmu file or unpacked FMU folder.")) -> None:
-    """Validate an FMU and load and instantiate its binary; list every problem.
+ALLOW_TOOL_HELP = (
+    'Run an FMU that declares needsExecutionTool="true" (its tool must be installed here).'
+)
+NO_VALIDATE_HELP = "Do not refuse a modelDescription.xml that fails FMI schema validation."
 
-    Exit 0 when no problem is found, 1 otherwise, 2 when FMU does not exist.
+
+@app.command("check")
+def check(
+    fmu: Path = typer.Argument(..., help="A .fmu file or unpacked FMU folder."),
+    allow_execution_tool: bool = typer.Option(
+        False, "--allow-execution-tool", help=ALLOW_TOOL_HELP
+    ),
+    no_validate: bool = typer.Option(False, "--no-validate", help=NO_VALIDATE_HELP),
+) -> None:
+    """Validate an FMU, load its binary and run a short smoke simulation per interface;
+    list every problem, and the reset self-test.
+
+    Exit 0 when no problem is found (warnings do not count), 1 otherwise, 2 when the FMU
+    does not exist.
 
     Example: railval fmu check vehicle.fmu
     """
     with exit_on_error():
         from railval.fmu import check_fmu
 
-        report = check_fmu(fmu)
+        report = check_fmu(
+            fmu, allow_execution_tool=allow_execution_tool, validate=not no_validate
+        )
     for line in report.passed:
         console.print(f"[green]ok[/]      {escape(line)}", highlight=False)
+    for line in report.warnings:
+        console.print(f"[yellow]warning[/] {escape(line)}", highlight=False)
     for line in report.problems:
         console.print(f"[red]problem[/] {escape(line)}", highlight=False)
     if report.ok:
@@ -165,9 +183,23 @@ def simulate(
         None, "--interface", "-i", help="Interface [default: ModelExchange when offered]."
     ),
     engine: str = typer.Option(
-        "native",
+        "auto",
         "--engine",
-        help="Engine that drives the FMU: native (compiled) or fmpy (reference).",
+        help="Engine that drives the FMU: auto (native where it supports the FMU, else "
+        "fmpy), native (compiled) or fmpy (reference).",
+    ),
+    reuse: str = typer.Option(
+        "fresh", "--reuse", help="Instance per run: fresh, or reset (after a self-test)."
+    ),
+    allow_execution_tool: bool = typer.Option(
+        False, "--allow-execution-tool", help=ALLOW_TOOL_HELP
+    ),
+    no_validate: bool = typer.Option(False, "--no-validate", help=NO_VALIDATE_HELP),
+    strict: bool = typer.Option(
+        False,
+        "--strict",
+        help="An FMU that ends the run before the stop time is an error (exit 3) instead "
+        "of a warning.",
     ),
     set_: list[str] = typer.Option([], "--set", "-s", help="Start value NAME=VALUE (repeatable)."),
     inputs: Path | None = typer.Option(
@@ -194,7 +226,15 @@ def simulate(
 
         table_in = read_input_csv(inputs) if inputs is not None else None
         began = time.perf_counter()
-        with Fmu(fmu, interface=interface.value if interface else None, engine=engine) as model:
+        with Fmu(
+            fmu,
+            interface=interface.value if interface else None,
+            engine=engine,
+            reuse=reuse,  # type: ignore[arg-type]
+            allow_execution_tool=allow_execution_tool,
+            validate=not no_validate,
+        ) as model:
+            engine_used = f"{model.engine} ({model.engine_reason})" if engine == "auto" else ""
             result = model.simulate(
                 table_in,
                 start_values=start_values,
@@ -203,6 +243,7 @@ def simulate(
                 output_interval=output_interval,
                 outputs=output or None,
                 relative_tolerance=tolerance,
+                strict=strict,
             )
         elapsed = time.perf_counter() - began
         if out is not None:
@@ -226,5 +267,9 @@ def simulate(
             f"{series.iloc[-1]:.6g}",
         )
     console.print(table)
+    if engine_used:
+        console.print(f"engine: {escape(engine_used)}", highlight=False)
+    for line in result.warnings:
+        console.print(f"[yellow]warning:[/] {escape(line)}", highlight=False)
     if out is not None:
         console.print(f"signals written to [bold]{escape(str(out))}[/]")

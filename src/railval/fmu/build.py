@@ -24,7 +24,7 @@ import fmpy
 
 from railval import __version__
 from railval.errors import FmuError
-from railval.fmu.package import binary_path, read_description
+from railval.fmu.package import binary_path, read_description, schema_problems
 
 log = logging.getLogger(__name__)
 
@@ -118,7 +118,11 @@ def build_fmu(
     sources = folder / "sources"
     if not sources.is_dir():
         raise FmuError("no sources/ folder: nothing to build", path=folder)
-    md = read_description(folder)
+    # a schema error does not stop the build (the runner refuses such an FMU unless told
+    # not to validate, and `railval fmu check` lists the errors); it is logged here
+    md = read_description(folder, validate=False)
+    for problem in schema_problems(folder):
+        log.warning("%s: modelDescription.xml: %s", folder, problem)
     files = _payload(folder)
     digest = _digest(folder, files)
     if not force and target.is_file() and stored_digest(target) == digest:

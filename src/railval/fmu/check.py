@@ -1,9 +1,15 @@
 """``railval fmu check``: every problem of an FMU, collected at once.
 
 FMPy's ``validate_fmu`` checks the model description against the FMI schema and
-structure rules but never loads the binary; railval adds the checks that need the
-binary: that it exists for this platform and that it loads and instantiates, for each
-interface the FMU offers.
+structure rules but never loads the binary. railval adds, for each interface the FMU
+offers, the checks that predict ``railval fmu simulate``: the binary exists for this
+platform, exports the functions the run calls, instantiates, and completes a short
+smoke run with the engine ``auto`` would choose; then the reset self-test (run, reset,
+run again: identical?) tells whether ``reuse="reset"`` would be used.
+
+Problems are what makes ``simulate`` fail; warnings are what it does differently from
+what a user may expect (outputs it skips, an FMU that ends its run early, a reset that
+does not restore the state), never a reason for exit 1.
 """
 
 from __future__ import annotations
@@ -15,8 +21,12 @@ from fmpy.validation import validate_fmu
 
 from railval.errors import FmuError, RailvalError
 from railval.fmu.description import FmuDescription
+from railval.fmu.engine import RunSpec
 from railval.fmu.package import FmuPackage
 from railval.fmu.runner import Fmu
+
+SMOKE_DURATION = 1.0  # [s] longest smoke run
+SMOKE_SAMPLES = 100  # output samples of a smoke run at most
 
 
 @dataclass(frozen=True)
@@ -33,12 +43,15 @@ class CheckReport:
         Checks that passed, for the report.
     description
         The FMU's declarations when they could be read.
+    warnings
+        What a run does differently from what a user may expect; not problems.
     """
 
     path: Path
     problems: tuple[str, ...]
     passed: tuple[str, ...]
     description: FmuDescription | None
+    warnings: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -46,8 +59,34 @@ class CheckReport:
         return not self.problems
 
 
-def check_fmu(path: str | Path) -> CheckReport:
-    """Check an FMU: model description, platform binary, loading and instantiation.
+def smoke_spec(description: FmuDescription, outputs: tuple[str, ...]) -> RunSpec:
+    """A short run from the default experiment: at most 1 s and 100 output samples."""
+    experiment = description.default_experiment
+    start = experiment.get("startTime", 0.0)
+    duration = min(experiment.get("stopTime", start + SMOKE_DURATION) - start, SMOKE_DURATION)
+    duration = duration if duration > 0 else SMOKE_DURATION
+    interval = experiment.get("stepSize", duration / SMOKE_SAMPLES)
+    steps = max(1, min(SMOKE_SAMPLES, round(duration / interval)))
+    return RunSpec(
+        start_time=start,
+        stop_time=start + steps * interval,
+        output_interval=interval,
+        outputs=outputs,
+    )
+
+
+def check_fmu(
+    path: str | Path, *, allow_execution_tool: bool = False, validate: bool = True
+) -> CheckReport:
+    """Check an FMU: model description, binary, instantiation, a smoke run, reset.
+
+    Parameters
+    ----------
+    path
+        A ``.fmu`` file or an unpacked FMU folder.
+    allow_execution_tool, validate
+        As for :class:`railval.fmu.Fmu`: what a run would be allowed; with them,
+        ``needsExecutionTool`` and schema errors are warnings instead of problems.
 
     Raises
     ------
@@ -59,32 +98,91 @@ def check_fmu(path: str | Path) -> CheckReport:
         raise FmuError("no such file or folder", path=path)
     problems: list[str] = []
     passed: list[str] = []
+    warnings: list[str] = []
     try:
-        schema = [str(p) for p in validate_fmu(str(path))]
-    except Exception as exc:  # validate_fmu raises on unreadable archives
-        schema = [f"cannot read the FMU: {exc}"]
-    problems.extend(f"modelDescription.xml: {p}" for p in schema)
-    if not schema:
-        passed.append("modelDescription.xml is valid (FMPy validation)")
-    try:
-        package = FmuPackage(path)
+        package = FmuPackage(path, validate=validate)
     except FmuError as exc:
         problems.extend([exc.message, *exc.problems])
         return CheckReport(path, tuple(dict.fromkeys(problems)), tuple(passed), None)
-    description = package.description
     with package:
+        description = package.description
+        if validate:
+            try:
+                schema = [str(p) for p in validate_fmu(str(path))]
+            except Exception as exc:  # validate_fmu raises on unreadable archives
+                schema = [f"cannot read the FMU: {exc}"]
+            problems.extend(f"modelDescription.xml: {p}" for p in schema)
+            if not schema:
+                passed.append("modelDescription.xml is valid (FMPy validation)")
+        warnings.extend(package.warnings)
+        if not description.interfaces:
+            try:
+                package.choose_interface(None)
+            except FmuError as exc:
+                problems.append(exc.message)
         for interface in description.interfaces:
-            reasons = package.runnable_problems(interface)
+            reasons = package.runnable_problems(
+                interface, allow_execution_tool=allow_execution_tool
+            )
             problems.extend(f"{interface}: {r}" for r in reasons)
             if reasons:
                 continue
             passed.append(f"{interface}: binary present for this platform")
-            try:
-                with Fmu(path, interface=interface) as fmu:
-                    fmu.instantiate()
-                passed.append(f"{interface}: binary loads and instantiates")
-            except RailvalError as exc:
-                problems.append(f"{interface}: {exc}")
-            except OSError as exc:
-                problems.append(f"{interface}: the binary does not load: {exc}")
-    return CheckReport(path, tuple(problems), tuple(passed), description)
+            _check_interface(
+                package, interface, problems, passed, warnings,
+                allow_execution_tool=allow_execution_tool, validate=validate,
+            )
+    return CheckReport(
+        path, tuple(problems), tuple(passed), description, tuple(dict.fromkeys(warnings))
+    )
+
+
+def _check_interface(
+    package: FmuPackage,
+    interface: str,
+    problems: list[str],
+    passed: list[str],
+    warnings: list[str],
+    *,
+    allow_execution_tool: bool,
+    validate: bool,
+) -> None:
+    try:
+        with Fmu(
+            package.root,
+            interface=interface,  # type: ignore[arg-type]
+            allow_execution_tool=allow_execution_tool,
+            validate=validate,
+        ) as fmu:
+            fmu.instantiate()
+            passed.append(f"{interface}: binary loads and instantiates")
+            warnings.extend(f"{interface}: {w}" for w in fmu.warnings if w not in package.warnings)
+            if fmu.engine_reason != "native supports this FMU":
+                warnings.append(f"{interface}: engine auto uses {fmu.engine} ({fmu.engine_reason})")
+            outputs = tuple(fmu.description.names("output"))
+            spec = smoke_spec(fmu.description, outputs)
+            result = fmu.simulate(
+                start_time=spec.start_time,
+                stop_time=spec.stop_time,
+                output_interval=spec.output_interval,
+                strict=False,
+            )
+            passed.append(
+                f"{interface}: a {spec.stop_time - spec.start_time:g} s smoke run completes "
+                f"(engine {fmu.engine}, {len(result.signals)} samples)"
+            )
+            warnings.extend(f"{interface}: {w}" for w in result.warnings if w not in fmu.warnings)
+            if result.terminated_at is None:
+                numeric = tuple(n for n in outputs if fmu.variables[n].is_numeric)
+                reset = fmu.check_reset(smoke_spec(fmu.description, numeric))
+                if reset.identical:
+                    passed.append(f"{interface}: {reset.detail} (reuse='reset' possible)")
+                else:
+                    warnings.append(
+                        f"{interface}: {reset.detail}; railval gives every run a fresh "
+                        "instance (the default), never reset()"
+                    )
+    except RailvalError as exc:
+        problems.append(f"{interface}: {exc}")
+    except OSError as exc:
+        problems.append(f"{interface}: the binary does not load: {exc}")

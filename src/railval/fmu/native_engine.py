@@ -23,6 +23,7 @@ from ctypes import byref, c_void_p
 from typing import Any
 
 import numpy as np
+from fmpy.fmi2 import fmi2LastSuccessfulTime
 from fmpy.simulation import (
     apply_start_values,
     settable_in_initialization_mode,
@@ -30,6 +31,7 @@ from fmpy.simulation import (
 )
 
 from railval.errors import FmuError, SimulationError
+from railval.fmu import binding
 from railval.fmu import native_kernels as nk
 from railval.fmu import sundials as sd
 from railval.fmu.description import Interface
@@ -343,18 +345,40 @@ class NativeEngine(FmpyEngine):
             if flag == nk.FAILED:
                 self._raise(buf, "FMI call failed", "DoStep")
             if flag == nk.TERMINATE:
-                if self._fmi3:  # lastSuccessfulTime, written by fmi3DoStep into flags[3]
-                    raise _Terminated("fmi3DoStep", float(flags.view(np.float64)[3]), done + 1)
-                # fmi2Discard: an FMI 2 slave that asks to end the run or cannot continue
-                raise _Terminated(
-                    "fmi2DoStep (fmi2Discard)",
-                    spec.start_time + done * spec.output_interval,
-                    done + 1,
-                )
+                raise self._cs_terminated(spec, flags, done, out, out_vr, extra)
             for row in range(i + 1, done + 1):
                 extra.record(row)
             i = done
         self._instance.terminate()
+
+    def _cs_terminated(
+        self,
+        spec: RunSpec,
+        flags: np.ndarray,
+        done: int,
+        out: np.ndarray,
+        out_vr: np.ndarray,
+        extra: _ExtraOutputs,
+    ) -> _Terminated:
+        """The FMU ended the run inside output interval ``done``: where it got to, and the
+        outputs there when that is the interval's end (an output point)."""
+        t_last = spec.start_time + done * spec.output_interval
+        if self._fmi3:  # lastSuccessfulTime, written by fmi3DoStep into flags[3]
+            function, t_last = "fmi3DoStep", float(flags.view(np.float64)[3])
+        else:  # fmi2Discard: a slave that asks to end the run or cannot continue
+            function = "fmi2DoStep (fmi2Discard)"
+            if binding.exports(self._instance, "fmi2GetRealStatus"):
+                try:
+                    t_last = float(self._instance.getRealStatus(fmi2LastSuccessfulTime))
+                except Exception:  # an FMU that cannot say: the last completed point
+                    log.debug("fmi2GetRealStatus(fmi2LastSuccessfulTime) failed")
+        recorded = done + 1
+        t_row = spec.start_time + (done + 1) * spec.output_interval
+        if done + 1 < out.shape[0] and math.isclose(t_last, t_row, abs_tol=1e-9 * max(1.0, t_row)):
+            out[done + 1] = self._get_outputs([int(v) for v in out_vr])
+            extra.record(done + 1)
+            recorded = done + 2
+        return _Terminated(function, t_last, recorded)
 
     # -- Model Exchange -----------------------------------------------------------------
     def _run_me(

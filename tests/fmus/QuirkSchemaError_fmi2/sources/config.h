@@ -1,0 +1,5 @@
+/* QuirkSchemaError: an attribute the FMI schema does not allow */
+#define QUIRK_GUID "{5e1f3c2a-7d4b-4c9e-9a61-2b8f0d3e4c71}"
+#define QUIRK_ME 0
+#define QUIRK_CS 1
+#define QUIRK_BAD_RESET 0
