@@ -60,3 +60,19 @@ def vehicle_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, st
         for vehicle in ("RailCoach", "FreightWagon")
         for v in VERSIONS
     }
+
+
+QUIRKS = ("CsOnly", "MeOnly", "Types", "BadReset", "NeedsTool", "SchemaError")
+
+
+@pytest.fixture(scope="session")
+def quirk_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The exporter-quirk test FMUs (hand-written C, tests/fmus/quirks), by pattern name;
+    ``"Array"`` is the FMI 3 one."""
+    out = tmp_path_factory.mktemp("quirks")
+    fmus = {
+        name: build_fmu(FMU_SOURCES / f"Quirk{name}_fmi2", out / f"Quirk{name}_fmi2.fmu").fmu
+        for name in QUIRKS
+    }
+    fmus["Array"] = build_fmu(FMU_SOURCES / "QuirkArray_fmi3", out / "QuirkArray_fmi3.fmu").fmu
+    return fmus

@@ -53,6 +53,23 @@ def _segments(times: np.ndarray) -> list[tuple[int, int]]:
     return [(a, b) for a, b in bounds if b > a]
 
 
+# CVode settings of the native Model Exchange engine beyond SUNDIALS' defaults, chosen on
+# the example vehicle FMUs (73 states, a dense finite-difference Jacobian; the dense LU
+# factorisations and solves dominate the run time): keep a Jacobian for up to 1000
+# steps (SUNDIALS: 51) and re-factorise the Newton matrix less eagerly (setup at most
+# every 50 steps instead of 20, or when gamma changed by more than 200 % instead of
+# 30 %); a Newton iteration that is not converging still forces a fresh Jacobian. The
+# nonlinear convergence coefficient 0.3 (SUNDIALS: 0.1) saves Newton iterations; the
+# local error test, which bounds the accuracy, is unchanged. Measured accuracy and
+# speed: docs/fmu-runner.md ("Model Exchange solver").
+ME_SOLVER_OPTIONS: dict[str, Any] = {
+    "CVodeSetJacEvalFrequency": 1000,
+    "CVodeSetLSetupFrequency": 50,
+    "CVodeSetDeltaGammaMaxLSetup": 2.0,
+    "CVodeSetNonlinConvCoef": 0.3,
+}
+
+
 class _Terminated(Exception):
     """The FMU asked to end the run at ``time``; ``recorded`` output rows are valid."""
 
@@ -111,7 +128,14 @@ class NativeEngine(FmpyEngine):
         self._nx = int(md.numberOfContinuousStates)
         self._nz = int(md.numberOfEventIndicators)
         self._sundials_errors: list[str] = []
+        # CVode settings beyond RunSpec: {"CVodeSetJacEvalFrequency": 100, ...}
+        self.solver_options: dict[str, Any] = dict(ME_SOLVER_OPTIONS)
+        self.statistics: dict[str, int] = {}  # CVode's counters of the last run
         self._err_handler = sd.ErrHandlerFn(self._on_sundials_error)
+
+    def _add_statistics(self, mem: Any) -> None:
+        for name, count in sd.statistics(mem).items():
+            self.statistics[name] = self.statistics.get(name, 0) + count
 
     def _on_sundials_error(
         self, line: int, func: bytes, file: bytes, msg: bytes, code: int, data: Any, ctx: Any
@@ -150,7 +174,7 @@ class NativeEngine(FmpyEngine):
         h[nk.H_NZ] = self._nz
         h[nk.H_FMI3] = int(self._fmi3)
         h[nk.H_ND] = len([n for n in names if n in spec.discrete_inputs])
-        h[nk.H_FN : nk.H_FN + 10] = nk.function_addresses(
+        h[nk.H_FN : nk.H_FN + nk.N_FN] = nk.function_addresses(
             self._fmi3, self._instance, self.interface
         )
         return buf, vr, times
@@ -252,6 +276,7 @@ class NativeEngine(FmpyEngine):
         self._used = True
         self.messages.clear()
         self._sundials_errors.clear()
+        self.statistics = {}
         kernels = nk.KERNELS
         buf, vr, _ = self._buffer(spec)
         # the last interval is shortened to end at stop_time, as FMPy does
@@ -437,6 +462,9 @@ class NativeEngine(FmpyEngine):
                 sd.CVodeSetMaxStep(mem, max_step),
                 sd.CVodeSetMaxNumSteps(mem, 100_000),
             ]
+            for option, value in self.solver_options.items():
+                if option.startswith("CVode"):
+                    checks.append(getattr(sd, option)(mem, value))
             if self._nz:
                 checks += [
                     sd.CVodeRootInit(mem, self._nz, kernels.root.address),
@@ -504,10 +532,12 @@ class NativeEngine(FmpyEngine):
                         recorded = max(recorded, int(rows[at]) + 1)
                 segment_end = abs(t - stop) <= eps
                 if flag != 0 or time_event or (segment_end and t < spec.stop_time - eps):
+                    self._add_statistics(mem)  # CVodeReInit sets CVode's counters to 0
                     sd.CVodeReInit(mem, t, y)
             fmu.terminate()
         finally:
             if mem.value:
+                self._add_statistics(mem)
                 sd.CVodeFree(byref(mem))
             if ls:
                 sd.SUNLinSolFree(ls)

@@ -47,7 +47,8 @@ H_FN = 16  # function addresses start here
     FN_VGET,
     FN_CVODE,
 ) = range(10)
-HEADER = H_FN + 10
+N_FN = 10
+HEADER = H_FN + N_FN
 
 # failing function codes stored in H_ERR_FUNC
 (

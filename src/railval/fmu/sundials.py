@@ -75,3 +75,32 @@ def address(function: Any) -> int:
     value = ctypes.cast(function, c_void_p).value
     assert value is not None
     return value
+
+# solver settings and statistics (see docs/fmu-runner.md, "Model Exchange solver")
+CVodeSetJacEvalFrequency = _bind(_cvode, "CVodeSetJacEvalFrequency", c_int, c_void_p, c_long)
+CVodeSetLSetupFrequency = _bind(_cvode, "CVodeSetLSetupFrequency", c_int, c_void_p, c_long)
+CVodeSetMaxOrd = _bind(_cvode, "CVodeSetMaxOrd", c_int, c_void_p, c_int)
+_STATISTICS = (
+    "CVodeGetNumSteps",
+    "CVodeGetNumRhsEvals",
+    "CVodeGetNumLinRhsEvals",
+    "CVodeGetNumJacEvals",
+    "CVodeGetNumLinSolvSetups",
+    "CVodeGetNumErrTestFails",
+    "CVodeGetNumNonlinSolvConvFails",
+)
+_STAT_FUNCTIONS = {name: _bind(_cvode, name, c_int, c_void_p, POINTER(c_long)) for name in _STATISTICS}
+
+
+def statistics(mem: Any) -> dict[str, int]:
+    """CVode's counters for the solver memory ``mem`` (steps, right-hand sides, ...)."""
+    counts = {}
+    for name, function in _STAT_FUNCTIONS.items():
+        value = c_long(0)
+        function(mem, ctypes.byref(value))
+        counts[name.removeprefix("CVodeGetNum")] = int(value.value)
+    return counts
+CVodeSetDeltaGammaMaxLSetup = _bind(
+    _cvode, "CVodeSetDeltaGammaMaxLSetup", c_int, c_void_p, c_double
+)
+CVodeSetNonlinConvCoef = _bind(_cvode, "CVodeSetNonlinConvCoef", c_int, c_void_p, c_double)

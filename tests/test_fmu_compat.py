@@ -1,0 +1,342 @@
+"""What real exporters ship, reproduced by railval's own quirk FMUs (tests/fmus/quirks).
+
+Each pattern runs through both engines and through ``railval fmu check``; expected
+values come from closed forms of the quirk model (quirk_fmi2.c):
+x' = 1 + u + ud, y = 2 u + ud, n = floor(10 t), mode = 1 / 2 / 3 (0.3 s, 0.6 s),
+late = t >= 0.5; the FMI 3 array y[i] = (i + 1) t + u.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from railval.cli import app
+from railval.errors import FmuError, SimulationError
+from railval.fmu import Fmu, check_fmu
+
+runner = CliRunner()
+ENGINES = ("native", "fmpy")
+T = np.round(np.linspace(0.0, 1.0, 11), 12)  # the input samples and the output grid [s]
+
+
+def ramp_and_step(step_at: float = 0.5) -> pd.DataFrame:
+    """u = t (continuous), ud = 0 before ``step_at`` and 1 from it (discrete samples)."""
+    t = np.round(np.linspace(0.0, 1.0, 21), 12)
+    return pd.DataFrame({"u": t, "ud": (t >= step_at - 1e-12).astype(float)}, index=t)
+
+
+def exported(fmu: Path) -> set[str]:
+    """Names the FMU's binary exports (nm -D)."""
+    with zipfile.ZipFile(fmu) as archive:
+        so = next(n for n in archive.namelist() if n.endswith(".so"))
+        data = archive.read(so)
+    path = fmu.with_suffix(".so.tmp")
+    path.write_bytes(data)
+    try:
+        out = subprocess.run(["nm", "-D", "--defined-only", str(path)], capture_output=True,
+                             text=True, check=True).stdout
+    finally:
+        path.unlink()
+    return {line.split()[-1] for line in out.splitlines() if line.strip()}
+
+
+# -- what the binary exports ----------------------------------------------------------
+
+
+@pytest.mark.skipif(shutil.which("nm") is None, reason="nm (binutils) is needed to list symbols")
+def test_quirk_binaries_export_only_their_interface(quirk_fmus: dict[str, Path]) -> None:
+    cs, me = exported(quirk_fmus["CsOnly"]), exported(quirk_fmus["MeOnly"])
+    assert "fmi2DoStep" in cs and "fmi2SetTime" not in cs and "fmi2GetDerivatives" not in cs
+    assert "fmi2SetTime" in me and "fmi2DoStep" not in me
+    for names in (cs, me):  # the optional functions real exporters often leave out
+        assert not {"fmi2GetFMUstate", "fmi2GetDirectionalDerivative"} & names
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_cs_only_fmu_runs_in_co_simulation(quirk_fmus: dict[str, Path], engine: str) -> None:
+    with Fmu(quirk_fmus["CsOnly"], engine=engine) as fmu:
+        assert fmu.interface == "CoSimulation"
+        result = fmu.simulate(ramp_and_step(), stop_time=1.0, output_interval=0.1)
+    x = result.signals["x"].to_numpy()
+    # x' = 1 + u + ud with inputs held over each 0.1 s step from its start:
+    # x(t_n) = t_n + sum_k (u(t_k) + ud(t_k)) * 0.1 over k < n
+    u, ud = T, (T >= 0.5 - 1e-12).astype(float)
+    expected = T + np.concatenate([[0.0], np.cumsum((u + ud)[:-1] * 0.1)])
+    np.testing.assert_allclose(x, expected, rtol=0, atol=1e-12)  # exact arithmetic but rounding
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_me_only_fmu_runs_in_model_exchange(quirk_fmus: dict[str, Path], engine: str) -> None:
+    inputs = pd.DataFrame({"u": T, "ud": np.zeros_like(T)}, index=T)
+    with Fmu(quirk_fmus["MeOnly"], engine=engine) as fmu:
+        assert fmu.interface == "ModelExchange"
+        result = fmu.simulate(inputs, stop_time=1.0, output_interval=0.1)
+    # x = t + t^2 / 2 exactly for native (inputs interpolated inside the solver); engine
+    # fmpy sets inputs only between output steps, hence its looser bound
+    tolerance = 1e-5 if engine == "native" else 0.1
+    np.testing.assert_allclose(result.signals["x"], T + T**2 / 2, atol=tolerance)
+
+
+def test_asking_for_an_interface_the_binary_lacks_names_the_functions(
+    quirk_fmus: dict[str, Path], tmp_path: Path
+) -> None:
+    """A description that declares Model Exchange over a CS-only binary: exit 2 naming
+    the missing functions, in simulate and in check, never a traceback."""
+    folder = tmp_path / "lying"
+    with zipfile.ZipFile(quirk_fmus["CsOnly"]) as archive:
+        archive.extractall(folder)
+    xml = folder / "modelDescription.xml"
+    text = xml.read_text()
+    xml.write_text(text.replace("<CoSimulation", '<ModelExchange modelIdentifier="QuirkCsOnly"/>\n  <CoSimulation', 1))
+    with pytest.raises(FmuError, match="lacks functions") as caught:
+        Fmu(folder, interface="ModelExchange").simulate(stop_time=0.1, output_interval=0.01)
+    assert "fmi2SetTime is not exported" in str(caught.value)
+    result = runner.invoke(app, ["fmu", "simulate", str(folder), "-i", "ModelExchange"])
+    assert result.exit_code == 2 and "fmi2SetTime is not exported" in result.output
+    assert "Traceback" not in result.output
+    check = runner.invoke(app, ["fmu", "check", str(folder)])
+    assert check.exit_code == 1
+    assert "ModelExchange" in check.output and "fmi2GetDerivatives is not exported" in check.output
+    assert "ok      CoSimulation: a 1 s smoke run completes" in check.output
+
+
+# -- direct feedthrough in Co-Simulation ------------------------------------------------
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_cs_feedthrough_output_sees_its_own_input(quirk_fmus: dict[str, Path], engine: str) -> None:
+    """y = 2 u + ud at every communication point, not the previous point's inputs."""
+    with Fmu(quirk_fmus["CsOnly"], engine=engine) as fmu:
+        result = fmu.simulate(ramp_and_step(), stop_time=1.0, output_interval=0.1)
+    expected = 2 * T + (T >= 0.5 - 1e-12)
+    np.testing.assert_allclose(result.signals["y"], expected, rtol=0, atol=1e-12)
+
+
+def test_cs_engines_bit_identical_with_continuous_and_discrete_inputs(
+    quirk_fmus: dict[str, Path],
+) -> None:
+    """With the discrete change on a communication point; off the grid FMPy inserts a
+    communication point at the change, railval's native engine holds the input until
+    the next point (see docs/fmu-runner.md)."""
+    runs = {}
+    for engine in ENGINES:
+        with Fmu(quirk_fmus["CsOnly"], engine=engine) as fmu:
+            runs[engine] = fmu.simulate(ramp_and_step(0.5), stop_time=1.0, output_interval=0.1)
+    pd.testing.assert_frame_equal(runs["native"].signals, runs["fmpy"].signals, check_exact=True)
+    with Fmu(quirk_fmus["CsOnly"], engine="fmpy") as fmu:
+        off_grid = fmu.simulate(ramp_and_step(0.55), stop_time=1.0, output_interval=0.1)
+    np.testing.assert_allclose(off_grid.signals.index, T, atol=1e-12)  # still the output grid
+
+
+# -- discrete inputs ---------------------------------------------------------------------
+
+
+def test_discrete_input_in_model_exchange_is_set_at_events_only(
+    quirk_fmus: dict[str, Path],
+) -> None:
+    """The quirk FMU refuses ud in continuous-time mode (as the standard says); railval
+    sets it at its change (an event at 0.5 s) and holds it: x = t + t^2/2 + max(0, t - 0.5)."""
+    with Fmu(quirk_fmus["MeOnly"], engine="native") as fmu:
+        result = fmu.simulate(ramp_and_step(), stop_time=1.0, output_interval=0.1)
+    expected = T + T**2 / 2 + np.maximum(0.0, T - 0.5)
+    np.testing.assert_allclose(result.signals["x"], expected, atol=1e-5)  # rtol 1e-6 solver
+    # y at the event instant is the value after the event (right-continuous)
+    np.testing.assert_allclose(result.signals["y"], 2 * T + (T >= 0.5 - 1e-12), atol=1e-12)
+
+
+def test_discrete_input_in_co_simulation_is_held_over_the_step(
+    quirk_fmus: dict[str, Path],
+) -> None:
+    """ud steps at 0.55 s, inside the 0.5 .. 0.6 s step: held at 0 over that step (linear
+    interpolation would have set 0.5 at 0.5 s)."""
+    with Fmu(quirk_fmus["CsOnly"], engine="native") as fmu:
+        result = fmu.simulate(ramp_and_step(0.55), stop_time=1.0, output_interval=0.1)
+    u, ud = T, (T >= 0.55).astype(float)  # ud at each communication point
+    expected = T + np.concatenate([[0.0], np.cumsum((u + ud)[:-1] * 0.1)])
+    np.testing.assert_allclose(result.signals["x"], expected, atol=1e-12)
+
+
+# -- variable types ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("interface", ["ModelExchange", "CoSimulation"])
+def test_integer_boolean_enumeration_outputs_are_numbers_and_strings_skipped(
+    quirk_fmus: dict[str, Path], engine: str, interface: str
+) -> None:
+    with Fmu(quirk_fmus["Types"], engine=engine, interface=interface) as fmu:  # type: ignore[arg-type]
+        result = fmu.simulate(stop_time=1.0, output_interval=0.1)
+    s = result.signals
+    assert list(s.columns) == ["x", "y", "n", "mode", "late"]
+    np.testing.assert_array_equal(s["n"], np.arange(11))
+    np.testing.assert_array_equal(s["mode"], np.where(T < 0.3, 1, np.where(T < 0.6, 2, 3)))
+    np.testing.assert_array_equal(s["late"], (T >= 0.5).astype(float))
+    assert any("label" in w and "String" in w for w in result.warnings)
+    with Fmu(quirk_fmus["Types"], engine=engine, interface=interface) as fmu:  # type: ignore[arg-type]
+        only = fmu.simulate(stop_time=1.0, output_interval=0.1, outputs=["n", "label"])
+    assert list(only.signals.columns) == ["n"]
+
+
+def test_fmi3_array_output_as_columns(quirk_fmus: dict[str, Path]) -> None:
+    inputs = pd.DataFrame({"u": np.full(T.size, 2.0)}, index=T)
+    with Fmu(quirk_fmus["Array"]) as fmu:  # engine auto
+        assert fmu.engine == "fmpy" and "array" in fmu.engine_reason
+        result = fmu.simulate(inputs, stop_time=1.0, output_interval=0.1)
+    for i in (1, 2, 3):
+        np.testing.assert_allclose(result.signals[f"y[{i}]"], i * T + 2.0, atol=1e-12)
+    np.testing.assert_allclose(result.signals["total"], 6 * T + 6.0, atol=1e-12)
+    with Fmu(quirk_fmus["Array"], engine="native") as fmu, pytest.raises(FmuError, match="'?y"):
+        fmu.simulate(inputs, stop_time=1.0, output_interval=0.1)
+    cli = runner.invoke(app, ["fmu", "simulate", str(quirk_fmus["Array"]), "--engine", "native"])
+    assert cli.exit_code == 2 and "arrays y" in cli.output
+    check = runner.invoke(app, ["fmu", "check", str(quirk_fmus["Array"])])
+    assert check.exit_code == 0 and "engine auto uses fmpy" in check.output
+
+
+# -- reuse: fresh instances, reset only after a self-test ------------------------------
+
+
+def test_fresh_instances_by_default_even_with_a_bad_reset(quirk_fmus: dict[str, Path]) -> None:
+    with Fmu(quirk_fmus["BadReset"]) as fmu:
+        runs = [fmu.simulate(ramp_and_step(), stop_time=1.0, output_interval=0.1) for _ in range(3)]
+    for later in runs[1:]:
+        pd.testing.assert_frame_equal(later.signals, runs[0].signals, check_exact=True)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_bad_reset_is_caught_and_never_used(quirk_fmus: dict[str, Path], engine: str) -> None:
+    with Fmu(quirk_fmus["BadReset"], engine=engine) as fresh:
+        reference = fresh.simulate(ramp_and_step(), stop_time=1.0, output_interval=0.1)
+    with Fmu(quirk_fmus["BadReset"], engine=engine, reuse="reset") as fmu:
+        runs = [fmu.simulate(ramp_and_step(), stop_time=1.0, output_interval=0.1) for _ in range(3)]
+        assert fmu.reset_check is not None and not fmu.reset_check.identical
+        assert "does not restore" in fmu.reset_check.detail
+    for run in runs:
+        pd.testing.assert_frame_equal(run.signals, reference.signals, check_exact=True)
+    assert any("reset() is not used" in w for w in runs[-1].warnings)
+
+
+def test_good_reset_is_used_after_the_self_test(quirk_fmus: dict[str, Path]) -> None:
+    with Fmu(quirk_fmus["MeOnly"], reuse="reset") as fmu:
+        runs = [fmu.simulate(ramp_and_step(), stop_time=1.0, output_interval=0.1) for _ in range(3)]
+        assert fmu.reset_check is not None and fmu.reset_check.identical
+        assert fmu._engine.reuse == "reset"
+    for run in runs[1:]:
+        pd.testing.assert_frame_equal(run.signals, runs[0].signals, check_exact=True)
+
+
+def test_fmu_check_reports_a_bad_reset(quirk_fmus: dict[str, Path]) -> None:
+    report = check_fmu(quirk_fmus["BadReset"])
+    assert report.ok  # it simulates cleanly with fresh instances
+    bad = [w for w in report.warnings if "reset() does not restore" in w]
+    assert {w.split(":")[0] for w in bad} == {"ModelExchange", "CoSimulation"}
+    good = check_fmu(quirk_fmus["MeOnly"])
+    assert any("reuse='reset' possible" in p for p in good.passed) and not good.warnings
+
+
+# -- what FMPy would run, on request ------------------------------------------------------
+
+
+def test_needs_execution_tool_is_refused_unless_allowed(quirk_fmus: dict[str, Path]) -> None:
+    fmu_path = str(quirk_fmus["NeedsTool"])
+    refused = runner.invoke(app, ["fmu", "simulate", fmu_path])
+    assert refused.exit_code == 2 and "--allow-execution-tool" in refused.output
+    allowed = runner.invoke(app, ["fmu", "simulate", fmu_path, "--allow-execution-tool"])
+    assert allowed.exit_code == 0, allowed.output
+    assert "warning" in allowed.output and "authoring tool must be installed" in allowed.output
+    assert runner.invoke(app, ["fmu", "check", fmu_path]).exit_code == 1
+    check = runner.invoke(app, ["fmu", "check", fmu_path, "--allow-execution-tool"])
+    assert check.exit_code == 0 and "authoring tool must be installed" in check.output
+
+
+def test_schema_error_is_refused_unless_not_validated(quirk_fmus: dict[str, Path]) -> None:
+    fmu_path = str(quirk_fmus["SchemaError"])
+    refused = runner.invoke(app, ["fmu", "simulate", fmu_path])
+    assert refused.exit_code == 2 and "railvalQuirk" in refused.output
+    allowed = runner.invoke(app, ["fmu", "simulate", fmu_path, "--no-validate"])
+    assert allowed.exit_code == 0, allowed.output
+    assert "not validated, as asked" in allowed.output and "railvalQuirk" in allowed.output
+    check = runner.invoke(app, ["fmu", "check", fmu_path])
+    assert check.exit_code == 1 and "railvalQuirk" in check.output
+    lenient = runner.invoke(app, ["fmu", "check", fmu_path, "--no-validate"])
+    assert lenient.exit_code == 0 and "warning" in lenient.output
+
+
+# -- versions and interfaces railval does not run ------------------------------------------
+
+FMI1 = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="1.0" modelName="Old" modelIdentifier="Old"
+  guid="{00000000-0000-0000-0000-000000000001}" numberOfContinuousStates="0"
+  numberOfEventIndicators="0">
+  <ModelVariables>
+    <ScalarVariable name="y" valueReference="0" causality="output"><Real/></ScalarVariable>
+  </ModelVariables>
+</fmiModelDescription>
+"""
+
+SCHEDULED = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Clocked"
+  instantiationToken="{00000000-0000-0000-0000-000000000002}">
+  <ScheduledExecution modelIdentifier="Clocked"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
+    <Float64 name="y" valueReference="1" causality="output" variability="continuous"/>
+  </ModelVariables>
+  <ModelStructure><Output valueReference="1"/><InitialUnknown valueReference="1"/></ModelStructure>
+</fmiModelDescription>
+"""
+
+
+@pytest.mark.parametrize(
+    ("xml", "message"),
+    [(FMI1, "FMI 1.0 is not supported"), (SCHEDULED, "Scheduled Execution")],
+    ids=["fmi1", "scheduled-execution"],
+)
+def test_unsupported_fmus_are_refused_by_name(tmp_path: Path, xml: str, message: str) -> None:
+    folder = tmp_path / "fmu"
+    folder.mkdir()
+    (folder / "modelDescription.xml").write_text(xml)
+    simulate = runner.invoke(app, ["fmu", "simulate", str(folder)])
+    assert simulate.exit_code == 2 and message in simulate.output
+    check = runner.invoke(app, ["fmu", "check", str(folder)])
+    assert check.exit_code == 1 and message in check.output
+    info = runner.invoke(app, ["fmu", "info", str(folder)])
+    if xml is FMI1:
+        assert info.exit_code == 2 and message in info.output
+    else:  # a valid FMI 3 description: info shows it, and says what cannot run
+        assert info.exit_code == 0
+    for result in (simulate, check, info):
+        assert "Traceback" not in result.output
+    with pytest.raises(FmuError, match=re.escape(message)):
+        Fmu(folder)
+
+
+# -- FMUs that stop themselves ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("interface", ["ModelExchange", "CoSimulation"])
+def test_early_end_returns_samples_unless_strict(
+    switch_fmus: dict[str, Path], engine: str, interface: str
+) -> None:
+    for version in ("fmi2", "fmi3"):
+        with Fmu(switch_fmus[version], engine=engine, interface=interface) as fmu:  # type: ignore[arg-type]
+            result = fmu.simulate(start_values={"t_stop": 0.3}, stop_time=1.0,
+                                  output_interval=0.01, strict=False)
+            # FMPy's Model Exchange loop stops without recording the step that asked to
+            # end: its last sample is one output interval early
+            early = 0.01 if (engine, interface) == ("fmpy", "ModelExchange") else 0.0
+            assert result.terminated_at == pytest.approx(0.3 - early, abs=1e-9)
+            assert result.signals.index[-1] == pytest.approx(0.3 - early, abs=1e-9)
+            assert any("ended the run" in w for w in result.warnings)
+            with pytest.raises(SimulationError, match="terminate"):
+                fmu.simulate(start_values={"t_stop": 0.3}, stop_time=1.0, output_interval=0.01)
