@@ -10,14 +10,26 @@ Also prints the largest error of output y16 (8 Hz input) against the closed form
 Then the example vehicle FMUs (fmus/RailCoach, fmus/FreightWagon empty): wall time per
 10 s of running at 44 m/s on irregular track, inputs at 500 Hz, outputs at 500 Hz, for
 each engine and interface (CS communication step 2 ms).
+
+Then the native Model Exchange solver settings (railval's ME_SOLVER_OPTIONS against
+SUNDIALS' defaults): wall time and the largest deviation of any output from a tight
+reference run (rtol 1e-9), relative to that output's spread; coach at 44 m/s, wagon at
+20 m/s (below its critical speed: at 44 m/s it hunts, and a chaotic limit cycle has no
+reference to compare with).
+
+Last, the cost of a fresh instance per run (railval's default) against reset():
+free + instantiate alone, and whole 1 s runs with each policy.
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+import sys
 import tempfile
+import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -25,7 +37,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from railval.fmu import Fmu, build_fmu
+from railval.fmu import Fmu, build_fmu, native_engine
 from timing import per_run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,10 +105,10 @@ def main() -> None:
     vehicles(args.runs)
 
 
-def vehicles(runs: int) -> None:
-    import sys
+sys.path.insert(0, str(ROOT / "tests"))  # the vehicle tests' track helpers
 
-    sys.path.insert(0, str(ROOT / "tests"))
+
+def vehicles(runs: int) -> None:
     from vehicle_track import COACH_OFFSETS, WAGON_OFFSETS, irregular, track_inputs
 
     speed, dt = 44.0, 0.002
@@ -143,6 +155,132 @@ def vehicles(runs: int) -> None:
                     f"{cells['native']:.3f}",
                     f"{cells['fmpy'] / cells['native']:.1f}x",
                 )
+    Console(width=150).print(table)
+    solver_settings(runs)
+    fresh_instances(runs)
+
+
+def _vehicle(tmp: str, vehicle: str) -> Path:
+    return build_fmu(ROOT / "fmus" / vehicle / "fmi2", Path(tmp) / f"{vehicle}_fmi2.fmu").fmu
+
+
+def solver_settings(runs: int) -> None:
+    from vehicle_track import COACH_OFFSETS, WAGON_OFFSETS, irregular, track_inputs
+
+    dt = 0.002
+    table = Table(
+        title="Native Model Exchange, FMI 2: railval's CVode settings against SUNDIALS' "
+        f"defaults, 10 s, rtol 1e-6 (mean of {runs} runs); error = largest |output - "
+        "reference (rtol 1e-9)| / output spread"
+    )
+    for column in (
+        "vehicle",
+        "speed [m/s]",
+        "settings",
+        "[s per 10 s]",
+        "speed-up",
+        "error",
+        "steps",
+        "Newton setups",
+    ):
+        table.add_column(escape(column), justify="right")
+    with tempfile.TemporaryDirectory() as tmp:
+        for vehicle, offsets, speed in (
+            ("RailCoach", COACH_OFFSETS, 44.0),
+            ("FreightWagon", WAGON_OFFSETS, 20.0),
+        ):
+            inputs = track_inputs(speed, 10.0, offsets, irregular(1), dt=dt)
+            path = _vehicle(tmp, vehicle)
+            rows = {}
+            for label, options, rtol in (
+                ("reference", {}, 1e-9),
+                ("SUNDIALS defaults", {}, 1e-6),
+                ("railval", native_engine.ME_SOLVER_OPTIONS, 1e-6),
+            ):
+                with Fmu(path, engine="native") as fmu:
+                    fmu._engine.solver_options = dict(options)
+
+                    def once(
+                        fmu: Fmu = fmu,
+                        rtol: float = rtol,
+                        inputs: pd.DataFrame = inputs,
+                        speed: float = speed,
+                    ) -> Any:
+                        return fmu.simulate(
+                            inputs,
+                            start_values={"speed": speed},
+                            stop_time=10.0,
+                            output_interval=dt,
+                            relative_tolerance=rtol,
+                        )
+
+                    seconds, result = per_run(once, 1 if label == "reference" else runs)
+                    rows[label] = (seconds, result.signals, dict(fmu._engine.statistics))
+            reference = rows["reference"][1]
+            spread = (reference.max() - reference.min()).replace(0.0, 1.0)
+            base = rows["SUNDIALS defaults"][0]
+            for label in ("SUNDIALS defaults", "railval"):
+                seconds, signals, stats = rows[label]
+                error = float(((signals - reference).abs().max() / spread).max())
+                table.add_row(
+                    vehicle,
+                    f"{speed:g}",
+                    label,
+                    f"{seconds:.3f}",
+                    f"{base / seconds:.2f}x",
+                    f"{error:.1e}",
+                    str(stats.get("Steps", 0)),
+                    str(stats.get("LinSolvSetups", 0)),
+                )
+    Console(width=150).print(table)
+
+
+def fresh_instances(runs: int) -> None:
+    from vehicle_track import COACH_OFFSETS, WAGON_OFFSETS, irregular, track_inputs
+
+    dt, speed = 0.002, 44.0
+    table = Table(
+        title=f"A fresh instance per run (the default) against reset(), FMI 2 ME, engine "
+        f"native (mean of {max(runs, 20)} instantiations; whole 1 s runs: mean of {runs})"
+    )
+    for column in (
+        "vehicle",
+        "free + instantiate [ms]",
+        "reset [ms]",
+        "1 s run, fresh [ms]",
+        "1 s run, reset [ms]",
+        "fresh / reset",
+    ):
+        table.add_column(escape(column), justify="right")
+    with tempfile.TemporaryDirectory() as tmp:
+        for vehicle, offsets in (("RailCoach", COACH_OFFSETS), ("FreightWagon", WAGON_OFFSETS)):
+            inputs = track_inputs(speed, 1.0, offsets, irregular(1), dt=dt)
+            path = _vehicle(tmp, vehicle)
+            cells = {}
+            for reuse in ("fresh", "reset"):
+                with Fmu(path, engine="native", reuse=reuse) as fmu:  # type: ignore[arg-type]
+
+                    def once(fmu: Fmu = fmu, inputs: pd.DataFrame = inputs) -> None:
+                        fmu.simulate(
+                            inputs, start_values={"speed": speed}, stop_time=1.0, output_interval=dt
+                        )
+
+                    cells[reuse] = per_run(once, runs)[0]
+                    engine = fmu._engine
+                    n = max(runs, 20)
+                    began = time.perf_counter()
+                    for _ in range(n):
+                        engine._used = True
+                        engine._prepare()  # free + instantiate, or reset
+                    cells[f"{reuse} prepare"] = (time.perf_counter() - began) / n
+            table.add_row(
+                vehicle,
+                f"{cells['fresh prepare'] * 1e3:.3f}",
+                f"{cells['reset prepare'] * 1e3:.3f}",
+                f"{cells['fresh'] * 1e3:.1f}",
+                f"{cells['reset'] * 1e3:.1f}",
+                f"{cells['fresh'] / cells['reset']:.3f}",
+            )
     Console(width=150).print(table)
 
 

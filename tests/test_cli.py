@@ -178,8 +178,21 @@ def test_simulate_fmu_that_terminates_early(
     """Without --strict: the samples up to the FMU's end (0.3 s), a warning, exit 0;
     with --strict: exit 3 naming the time."""
     out = tmp_path / "early.csv"
-    args = ["fmu", "simulate", str(switch_fmus[version]), "-t", "1", "-d", "0.01",
-            "-i", interface, "--set", "t_stop=0.3", "--out", str(out)]
+    args = [
+        "fmu",
+        "simulate",
+        str(switch_fmus[version]),
+        "-t",
+        "1",
+        "-d",
+        "0.01",
+        "-i",
+        interface,
+        "--set",
+        "t_stop=0.3",
+        "--out",
+        str(out),
+    ]
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     assert "warning" in result.output and "ended the run at t = 0.3 s" in result.output

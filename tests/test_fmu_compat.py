@@ -42,8 +42,9 @@ def exported(fmu: Path) -> set[str]:
     path = fmu.with_suffix(".so.tmp")
     path.write_bytes(data)
     try:
-        out = subprocess.run(["nm", "-D", "--defined-only", str(path)], capture_output=True,
-                             text=True, check=True).stdout
+        out = subprocess.run(
+            ["nm", "-D", "--defined-only", str(path)], capture_output=True, text=True, check=True
+        ).stdout
     finally:
         path.unlink()
     return {line.split()[-1] for line in out.splitlines() if line.strip()}
@@ -96,7 +97,8 @@ def test_asking_for_an_interface_the_binary_lacks_names_the_functions(
         archive.extractall(folder)
     xml = folder / "modelDescription.xml"
     text = xml.read_text()
-    xml.write_text(text.replace("<CoSimulation", '<ModelExchange modelIdentifier="QuirkCsOnly"/>\n  <CoSimulation', 1))
+    declared = '<ModelExchange modelIdentifier="QuirkCsOnly"/>\n  <CoSimulation'
+    xml.write_text(text.replace("<CoSimulation", declared, 1))
     with pytest.raises(FmuError, match="lacks functions") as caught:
         Fmu(folder, interface="ModelExchange").simulate(stop_time=0.1, output_interval=0.01)
     assert "fmi2SetTime is not exported" in str(caught.value)
@@ -194,7 +196,10 @@ def test_fmi3_array_output_as_columns(quirk_fmus: dict[str, Path]) -> None:
     for i in (1, 2, 3):
         np.testing.assert_allclose(result.signals[f"y[{i}]"], i * T + 2.0, atol=1e-12)
     np.testing.assert_allclose(result.signals["total"], 6 * T + 6.0, atol=1e-12)
-    with Fmu(quirk_fmus["Array"], engine="native") as fmu, pytest.raises(FmuError, match="'?y"):
+    with (
+        Fmu(quirk_fmus["Array"], engine="native") as fmu,
+        pytest.raises(FmuError, match="arrays y"),
+    ):
         fmu.simulate(inputs, stop_time=1.0, output_interval=0.1)
     cli = runner.invoke(app, ["fmu", "simulate", str(quirk_fmus["Array"]), "--engine", "native"])
     assert cli.exit_code == 2 and "arrays y" in cli.output
@@ -330,8 +335,9 @@ def test_early_end_returns_samples_unless_strict(
 ) -> None:
     for version in ("fmi2", "fmi3"):
         with Fmu(switch_fmus[version], engine=engine, interface=interface) as fmu:  # type: ignore[arg-type]
-            result = fmu.simulate(start_values={"t_stop": 0.3}, stop_time=1.0,
-                                  output_interval=0.01, strict=False)
+            result = fmu.simulate(
+                start_values={"t_stop": 0.3}, stop_time=1.0, output_interval=0.01, strict=False
+            )
             # FMPy's Model Exchange loop stops without recording the step that asked to
             # end: its last sample is one output interval early
             early = 0.01 if (engine, interface) == ("fmpy", "ModelExchange") else 0.0

@@ -113,7 +113,22 @@ RvStatus rv_set_real(RvInstance *m, const unsigned int vr[], size_t n, const dou
 {
     size_t i;
     if (check_vr(m, vr, n) != RV_OK) return RV_ERROR;
-    for (i = 0; i < n; i++) m->r[vr[i]] = value[i];
+    for (i = 0; i < n; i++) {
+#if MODEL_N_SMOOTH_INPUTS > 0
+        if (m->is_cosimulation && m->u_prev_valid) {
+            int k, smooth = 0;
+            for (k = 0; k < MODEL_N_SMOOTH_INPUTS; k++) {
+                if (model_smooth_input_vr[k] == vr[i]) {
+                    m->u_next[k] = value[i]; /* for the next step (see railval_fmu.h) */
+                    smooth = 1;
+                    break;
+                }
+            }
+            if (smooth) continue;
+        }
+#endif
+        m->r[vr[i]] = value[i];
+    }
     m->dirty = 1;
     return RV_OK;
 }
@@ -268,7 +283,7 @@ RvStatus rv_do_step(RvInstance *m, double current_time, double step_size)
 #if MODEL_N_SMOOTH_INPUTS > 0
     double u_new[RV_N_U];
     for (i = 0; i < MODEL_N_SMOOTH_INPUTS; i++) {
-        u_new[i] = m->r[model_smooth_input_vr[i]];
+        u_new[i] = m->u_prev_valid ? m->u_next[i] : m->r[model_smooth_input_vr[i]];
         if (!m->u_prev_valid) m->u_prev[i] = u_new[i];
     }
     m->u_prev_valid = 1;
@@ -328,6 +343,7 @@ RvStatus rv_do_step(RvInstance *m, double current_time, double step_size)
 #if MODEL_N_SMOOTH_INPUTS > 0
     for (i = 0; i < MODEL_N_SMOOTH_INPUTS; i++) {
         m->u_prev[i] = u_new[i];
+        m->u_next[i] = u_new[i];
         m->r[model_smooth_input_vr[i]] = u_new[i];
     }
 #endif

@@ -37,7 +37,9 @@
 /* Optional: MODEL_N_SMOOTH_INPUTS > 0 with model_smooth_input_vr[] makes Co-Simulation
    ramp those inputs linearly from their value at the previous communication point to the
    value set for this step (a first-order hold delayed by one step) instead of holding
-   them: a stiff model (a wheel on a track spring) would otherwise ring at every step. */
+   them: a stiff model (a wheel on a track spring) would otherwise ring at every step.
+   A value set between steps is kept for the next step and not seen by the outputs before
+   it, so that outputs and states agree on the (delayed) input. */
 #ifndef MODEL_N_SMOOTH_INPUTS
 #define MODEL_N_SMOOTH_INPUTS 0
 #endif
@@ -75,6 +77,9 @@ typedef struct RvInstance {
     double z[RV_N_Z];                /* event indicators at the last accepted point */
     double u_prev[RV_N_U];           /* smoothed inputs at the previous communication point */
     int u_prev_valid;
+    double u_next[RV_N_U];           /* smoothed inputs set between steps, for the next step:
+                                        the model (and so its outputs) sees them one step
+                                        later, the delay the ramp implies */
     double ramp_a[RV_N_U], ramp_b[RV_N_U]; /* smoothed inputs at a sub-step's start and end */
     int ramp_on;
     char instance_name[128];

@@ -140,9 +140,7 @@ def check(
     with exit_on_error():
         from railval.fmu import check_fmu
 
-        report = check_fmu(
-            fmu, allow_execution_tool=allow_execution_tool, validate=not no_validate
-        )
+        report = check_fmu(fmu, allow_execution_tool=allow_execution_tool, validate=not no_validate)
     for line in report.passed:
         console.print(f"[green]ok[/]      {escape(line)}", highlight=False)
     for line in report.warnings:

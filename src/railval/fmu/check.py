@@ -129,8 +129,13 @@ def check_fmu(
                 continue
             passed.append(f"{interface}: binary present for this platform")
             _check_interface(
-                package, interface, problems, passed, warnings,
-                allow_execution_tool=allow_execution_tool, validate=validate,
+                package,
+                interface,
+                problems,
+                passed,
+                warnings,
+                allow_execution_tool=allow_execution_tool,
+                validate=validate,
             )
     return CheckReport(
         path, tuple(problems), tuple(passed), description, tuple(dict.fromkeys(warnings))

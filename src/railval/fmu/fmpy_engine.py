@@ -187,8 +187,12 @@ class FmpyEngine(Engine):
         # FMPy adds communication points at input discontinuities and discrete input
         # changes between output points: keep the uniform output grid only
         k = np.round((time - spec.start_time) / spec.output_interval)
-        on_grid = np.isclose(time, spec.start_time + k * spec.output_interval, rtol=0,
-                             atol=1e-9 * max(1.0, abs(spec.stop_time))) | (time == spec.stop_time)
+        on_grid = np.isclose(
+            time,
+            spec.start_time + k * spec.output_interval,
+            rtol=0,
+            atol=1e-9 * max(1.0, abs(spec.stop_time)),
+        ) | (time == spec.stop_time)
         result, time = result[on_grid], time[on_grid]
         end = float(time[-1]) if time.size else spec.start_time
         early = end < spec.stop_time - 1e-9 * max(1.0, abs(spec.stop_time))

@@ -76,6 +76,7 @@ def address(function: Any) -> int:
     assert value is not None
     return value
 
+
 # solver settings and statistics (see docs/fmu-runner.md, "Model Exchange solver")
 CVodeSetJacEvalFrequency = _bind(_cvode, "CVodeSetJacEvalFrequency", c_int, c_void_p, c_long)
 CVodeSetLSetupFrequency = _bind(_cvode, "CVodeSetLSetupFrequency", c_int, c_void_p, c_long)
@@ -89,7 +90,9 @@ _STATISTICS = (
     "CVodeGetNumErrTestFails",
     "CVodeGetNumNonlinSolvConvFails",
 )
-_STAT_FUNCTIONS = {name: _bind(_cvode, name, c_int, c_void_p, POINTER(c_long)) for name in _STATISTICS}
+_STAT_FUNCTIONS = {
+    name: _bind(_cvode, name, c_int, c_void_p, POINTER(c_long)) for name in _STATISTICS
+}
 
 
 def statistics(mem: Any) -> dict[str, int]:
@@ -100,6 +103,8 @@ def statistics(mem: Any) -> dict[str, int]:
         function(mem, ctypes.byref(value))
         counts[name.removeprefix("CVodeGetNum")] = int(value.value)
     return counts
+
+
 CVodeSetDeltaGammaMaxLSetup = _bind(
     _cvode, "CVodeSetDeltaGammaMaxLSetup", c_int, c_void_p, c_double
 )
