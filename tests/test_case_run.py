@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
@@ -139,6 +140,27 @@ def test_run_writes_a_complete_run_folder(cases: dict[str, Path]) -> None:
         }
 
 
+def test_reset_reuse_from_case_toml_is_recorded_and_changes_nothing(
+    cases: dict[str, Path],
+) -> None:
+    """reuse = "reset": the first section's self-test passes for the example coach, the
+    characteristic values equal those of fresh instances, run.json records the setting."""
+    with copy_of(cases["nominal"], "with-reset") as folder:
+        text = (folder / "case.toml").read_text()
+        (folder / "case.toml").write_text(text.replace("[fmu]\n", '[fmu]\nreuse = "reset"\n'))
+        result = runner.invoke(app, ["run", str(folder), "--workers", "1"])
+        assert result.exit_code == 0, result.output
+        (run,) = list((folder / "runs").iterdir())
+        meta = json.loads((run / "run.json").read_text())
+        assert meta["fmu_options"]["reuse"] == "reset"
+        assert meta["engine_used"].startswith("native")
+        assert not any("reset() is not used" in w for w in meta["warnings"])
+        with_reset = pd.read_parquet(run / "characteristic_values.parquet")
+    case = load_case(cases["nominal"])
+    fresh = run_case(case, prepare_fmu(case), workers=1).characteristic
+    pd.testing.assert_frame_equal(with_reset, fresh, check_exact=True)
+
+
 def _break(folder: Path, how: str) -> None:
     first = "Z1S01"
     if how == "missing track file":
@@ -161,9 +183,13 @@ def _break(folder: Path, how: str) -> None:
         else:
             frame.loc[50, "distance_m"] = frame.loc[40, "distance_m"]
         frame.to_parquet(path, index=False)
-    elif how in ("unit", "unknown variable"):
+    elif how in ("unit", "unknown variable", "reuse", "allow_execution_tool"):
         text = (folder / "case.toml").read_text()
-        if how == "unit":
+        if how == "reuse":
+            text = text.replace("[fmu]\n", '[fmu]\nreuse = "sometimes"\n')
+        elif how == "allow_execution_tool":
+            text = text.replace("[fmu]\n", '[fmu]\nallow_execution_tool = "yes"\n')
+        elif how == "unit":
             text = text.replace(
                 'measured_column = "Q_ws1_outer"\nmeasured_unit = "N"',
                 'measured_column = "Q_ws1_outer"\nmeasured_unit = "m/s2"',
@@ -196,6 +222,8 @@ def _break(folder: Path, how: str) -> None:
         ("zone radius", "is outside zone 3"),
         ("unknown variable", "did you mean 'Q.ws1.right'"),
         ("cant deficiency", "mm in sections.csv, but speed, radius and cant give"),
+        ("reuse", "fmu.reuse must be fresh or reset, not 'sometimes'"),
+        ("allow_execution_tool", "fmu.allow_execution_tool has an unexpected value 'yes'"),
     ],
 )
 def test_bad_case_is_reported_and_not_run(cases: dict[str, Path], how: str, message: str) -> None:

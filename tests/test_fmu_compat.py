@@ -346,3 +346,25 @@ def test_early_end_returns_samples_unless_strict(
             assert any("ended the run" in w for w in result.warnings)
             with pytest.raises(SimulationError, match="terminate"):
                 fmu.simulate(start_values={"t_stop": 0.3}, stop_time=1.0, output_interval=0.01)
+
+
+# -- check predicts simulate -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "name", ["CsOnly", "MeOnly", "Types", "BadReset", "NeedsTool", "SchemaError", "Array"]
+)
+@pytest.mark.parametrize("options", [[], ["--allow-execution-tool", "--no-validate"]])
+def test_fmu_check_predicts_fmu_simulate(
+    quirk_fmus: dict[str, Path], name: str, options: list[str]
+) -> None:
+    """check passes exactly when simulate (same options, every interface) runs cleanly."""
+    path = str(quirk_fmus[name])
+    check = runner.invoke(app, ["fmu", "check", path, *options])
+    assert check.exit_code in (0, 1), check.output
+    interfaces = [i for i in ("ModelExchange", "CoSimulation") if f"{i}:" in check.output]
+    simulated = [
+        runner.invoke(app, ["fmu", "simulate", path, "-i", i, *options]).exit_code
+        for i in interfaces or ["CoSimulation"]
+    ]
+    assert (check.exit_code == 0) == all(code == 0 for code in simulated), (check.output, simulated)
