@@ -11,11 +11,12 @@ Then the example vehicle FMUs (fmus/RailCoach, fmus/FreightWagon empty): wall ti
 10 s of running at 44 m/s on irregular track, inputs at 500 Hz, outputs at 500 Hz, for
 each engine and interface (CS communication step 2 ms).
 
-Then the native Model Exchange solver settings (railval's ME_SOLVER_OPTIONS against
-SUNDIALS' defaults): wall time and the largest deviation of any output from a tight
-reference run (rtol 1e-9), relative to that output's spread; coach at 44 m/s, wagon at
-20 m/s (below its critical speed: at 44 m/s it hunts, and a chaotic limit cycle has no
-reference to compare with).
+Then the native Model Exchange solver (railval's structured Newton solver and its
+ME_SOLVER_OPTIONS against SUNDIALS' defaults and dense LU): wall time and the largest
+deviation of any output from a tight reference run (rtol 1e-9), relative to that
+output's spread, and the largest rms deviation relative to the output's standard
+deviation; coach at 44 m/s, wagon at 20 m/s (below its critical speed: at 44 m/s it
+hunts, and a chaotic limit cycle has no reference to compare with).
 
 Last, the cost of a fresh instance per run (railval's default) against reset():
 free + instantiate alone, and whole 1 s runs with each policy.
@@ -169,9 +170,11 @@ def solver_settings(runs: int) -> None:
 
     dt = 0.002
     table = Table(
-        title="Native Model Exchange, FMI 2: railval's CVode settings against SUNDIALS' "
-        f"defaults, 10 s, rtol 1e-6 (mean of {runs} runs); error = largest |output - "
-        "reference (rtol 1e-9)| / output spread"
+        title="Native Model Exchange, FMI 2: railval's Newton solver and CVode settings against "
+        "SUNDIALS' dense LU and "
+        f"defaults, 10 s, rtol 1e-6 (mean of {runs} runs); against a reference run at rtol "
+        "1e-9: max error = largest |output - reference| / output spread, rms error = largest "
+        "rms(output - reference) / std(reference) over all outputs"
     )
     for column in (
         "vehicle",
@@ -179,7 +182,8 @@ def solver_settings(runs: int) -> None:
         "settings",
         "[s per 10 s]",
         "speed-up",
-        "error",
+        "max error",
+        "rms error",
         "steps",
         "Newton setups",
     ):
@@ -192,13 +196,15 @@ def solver_settings(runs: int) -> None:
             inputs = track_inputs(speed, 10.0, offsets, irregular(1), dt=dt)
             path = _vehicle(tmp, vehicle)
             rows = {}
-            for label, options, rtol in (
-                ("reference", {}, 1e-9),
-                ("SUNDIALS defaults", {}, 1e-6),
-                ("railval", native_engine.ME_SOLVER_OPTIONS, 1e-6),
+            for label, options, structured, rtol in (
+                ("reference", {}, False, 1e-9),
+                ("SUNDIALS defaults, dense LU", {}, False, 1e-6),
+                ("SUNDIALS defaults, structured", {}, True, 1e-6),
+                ("railval (structured)", native_engine.ME_SOLVER_OPTIONS, True, 1e-6),
             ):
                 with Fmu(path, engine="native") as fmu:
                     fmu._engine.solver_options = dict(options)
+                    fmu._engine.structured_newton = structured  # type: ignore[attr-defined]
 
                     def once(
                         fmu: Fmu = fmu,
@@ -218,10 +224,12 @@ def solver_settings(runs: int) -> None:
                     rows[label] = (seconds, result.signals, dict(fmu._engine.statistics))
             reference = rows["reference"][1]
             spread = (reference.max() - reference.min()).replace(0.0, 1.0)
-            base = rows["SUNDIALS defaults"][0]
-            for label in ("SUNDIALS defaults", "railval"):
+            base = rows["SUNDIALS defaults, dense LU"][0]
+            for label in list(rows)[1:]:
                 seconds, signals, stats = rows[label]
                 error = float(((signals - reference).abs().max() / spread).max())
+                scale = reference.std().replace(0.0, 1.0)
+                rms = float(((((signals - reference) ** 2).mean()) ** 0.5 / scale).max())
                 table.add_row(
                     vehicle,
                     f"{speed:g}",
@@ -229,6 +237,7 @@ def solver_settings(runs: int) -> None:
                     f"{seconds:.3f}",
                     f"{base / seconds:.2f}x",
                     f"{error:.1e}",
+                    f"{rms:.1e}",
                     str(stats.get("Steps", 0)),
                     str(stats.get("LinSolvSetups", 0)),
                 )

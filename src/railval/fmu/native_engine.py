@@ -37,6 +37,7 @@ from railval.fmu import sundials as sd
 from railval.fmu.description import Interface
 from railval.fmu.engine import RawResult, Reuse, RunSpec, register
 from railval.fmu.fmpy_engine import FmpyEngine
+from railval.fmu.newton_solver import StructuredSolver
 from railval.fmu.package import FmuPackage
 
 log = logging.getLogger(__name__)
@@ -53,21 +54,16 @@ def _segments(times: np.ndarray) -> list[tuple[int, int]]:
     return [(a, b) for a, b in bounds if b > a]
 
 
-# CVode settings of the native Model Exchange engine beyond SUNDIALS' defaults, chosen on
-# the example vehicle FMUs (73 states, a dense finite-difference Jacobian; the dense LU
-# factorisations and solves dominate the run time): keep a Jacobian for up to 1000
-# steps (SUNDIALS: 51) and re-factorise the Newton matrix less eagerly (setup at most
-# every 50 steps instead of 20, or when gamma changed by more than 200 % instead of
-# 30 %); a Newton iteration that is not converging still forces a fresh Jacobian. The
-# nonlinear convergence coefficient 0.3 (SUNDIALS: 0.1) saves Newton iterations; the
-# local error test, which bounds the accuracy, is unchanged. Measured accuracy and
-# speed: docs/fmu-runner.md ("Model Exchange solver").
-ME_SOLVER_OPTIONS: dict[str, Any] = {
-    "CVodeSetJacEvalFrequency": 1000,
-    "CVodeSetLSetupFrequency": 50,
-    "CVodeSetDeltaGammaMaxLSetup": 2.0,
-    "CVodeSetNonlinConvCoef": 0.3,
-}
+# CVode settings of the native Model Exchange engine beyond SUNDIALS' defaults: re-factorise
+# the Newton matrix when gamma changed by more than 200 % (SUNDIALS: 30 %) instead of at
+# almost every step-size change after an error-test failure (one per input sample on
+# the example vehicles, whose piecewise-linear track inputs kink at every sample). A
+# Newton iteration that does not converge still forces a fresh Jacobian and matrix, and
+# the local error test, which bounds the accuracy, is unchanged. Tried and not used,
+# because they made the wagon's friction-damped outputs measurably less accurate: keeping
+# the Jacobian for up to 1000 steps (30x), a convergence coefficient of 0.3, setups at
+# most every 50 steps. Measured speed and accuracy: docs/fmu-runner.md.
+ME_SOLVER_OPTIONS: dict[str, Any] = {"CVodeSetDeltaGammaMaxLSetup": 2.0}
 
 
 class _Terminated(Exception):
@@ -131,6 +127,10 @@ class NativeEngine(FmpyEngine):
         # CVode settings beyond RunSpec: {"CVodeSetJacEvalFrequency": 100, ...}
         self.solver_options: dict[str, Any] = dict(ME_SOLVER_OPTIONS)
         self.statistics: dict[str, int] = {}  # CVode's counters of the last run
+        # Newton systems solved with the second-order structure of the model where it has
+        # one (railval.fmu.newton_solver); newton_size: unknowns at the last setup
+        self.structured_newton = True
+        self.newton_size: int | None = None
         self._err_handler = sd.ErrHandlerFn(self._on_sundials_error)
 
     def _add_statistics(self, mem: Any) -> None:
@@ -437,6 +437,7 @@ class NativeEngine(FmpyEngine):
         if sd.SUNContext_Create(0, byref(ctx)) != 0:
             raise SimulationError("SUNContext_Create failed", function="SUNContext_Create")
         y = a = ls = None
+        newton: StructuredSolver | None = None
         mem = c_void_p()
         try:
             # replace SUNDIALS' default handler (which prints to stderr) by our own
@@ -457,8 +458,10 @@ class NativeEngine(FmpyEngine):
             a = sd.SUNDenseMatrix(nx, nx, ctx)
             ls = sd.SUNLinSol_Dense(y, a, ctx)
             max_step = spec.max_step or _default_max_step(spec)
+            checks.append(sd.CVodeSetLinearSolver(mem, ls, a))
+            if self.structured_newton:
+                newton = StructuredSolver(ls, a, y)
             checks += [
-                sd.CVodeSetLinearSolver(mem, ls, a),
                 sd.CVodeSetMaxStep(mem, max_step),
                 sd.CVodeSetMaxNumSteps(mem, 100_000),
             ]
@@ -539,6 +542,9 @@ class NativeEngine(FmpyEngine):
             if mem.value:
                 self._add_statistics(mem)
                 sd.CVodeFree(byref(mem))
+            if newton is not None:
+                self.newton_size = newton.reduced_size
+                newton.restore()
             if ls:
                 sd.SUNLinSolFree(ls)
             if a:

@@ -109,3 +109,11 @@ CVodeSetDeltaGammaMaxLSetup = _bind(
     _cvode, "CVodeSetDeltaGammaMaxLSetup", c_int, c_void_p, c_double
 )
 CVodeSetNonlinConvCoef = _bind(_cvode, "CVodeSetNonlinConvCoef", c_int, c_void_p, c_double)
+SUNDenseMatrix_Data = _bind(
+    libraries.sundials_sunmatrixdense, "SUNDenseMatrix_Data", POINTER(c_double), c_void_p
+)
+
+
+def address_of_dense_data(matrix: Any) -> int | None:
+    """Address of a dense SUNMatrix's column-major data."""
+    return ctypes.cast(SUNDenseMatrix_Data(matrix), c_void_p).value
