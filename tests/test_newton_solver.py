@@ -5,7 +5,6 @@ dense solver."""
 from __future__ import annotations
 
 import ctypes
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,9 +13,7 @@ from fmpy.sundials import libraries
 
 from railval.fmu import Fmu
 from railval.fmu import newton_solver as ns
-
-sys.path.insert(0, str(Path(__file__).parent))
-from vehicle_track import COACH_OFFSETS, irregular, track_inputs  # noqa: E402
+from vehicle_track import COACH_OFFSETS, irregular, track_inputs
 
 _core = libraries.sundials_core
 GETRF = _core["SUNDlsMat_denseGETRF"]
