@@ -205,8 +205,10 @@ class Fmu:
             var = self.variables.get(name)
             if var is None or var.causality != "input":
                 problems.append(unknown_name_message("input", name, real_inputs))
-            elif not var.is_real:
-                problems.append(f"input '{name}' is of type {var.type}; only real inputs are fed")
+            elif var.type not in ("Real", "Float64"):
+                problems.append(
+                    f"input '{name}' is of type {var.type}; only Real/Float64 inputs are fed"
+                )
             elif var.dimensions:
                 problems.append(f"input '{name}' is an array; only scalar inputs are fed")
         for name in outputs:

@@ -77,10 +77,10 @@ def address(function: Any) -> int:
     return value
 
 
-# solver settings and statistics (see docs/fmu-runner.md, "Model Exchange solver")
-CVodeSetJacEvalFrequency = _bind(_cvode, "CVodeSetJacEvalFrequency", c_int, c_void_p, c_long)
-CVodeSetLSetupFrequency = _bind(_cvode, "CVodeSetLSetupFrequency", c_int, c_void_p, c_long)
-CVodeSetMaxOrd = _bind(_cvode, "CVodeSetMaxOrd", c_int, c_void_p, c_int)
+# a solver setting and the statistics (docs/fmu-runner.md)
+CVodeSetDeltaGammaMaxLSetup = _bind(
+    _cvode, "CVodeSetDeltaGammaMaxLSetup", c_int, c_void_p, c_double
+)
 _STATISTICS = (
     "CVodeGetNumSteps",
     "CVodeGetNumRhsEvals",
@@ -105,10 +105,6 @@ def statistics(mem: Any) -> dict[str, int]:
     return counts
 
 
-CVodeSetDeltaGammaMaxLSetup = _bind(
-    _cvode, "CVodeSetDeltaGammaMaxLSetup", c_int, c_void_p, c_double
-)
-CVodeSetNonlinConvCoef = _bind(_cvode, "CVodeSetNonlinConvCoef", c_int, c_void_p, c_double)
 SUNDenseMatrix_Data = _bind(
     libraries.sundials_sunmatrixdense, "SUNDenseMatrix_Data", POINTER(c_double), c_void_p
 )
