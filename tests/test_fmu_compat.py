@@ -207,6 +207,39 @@ def test_fmi3_array_output_as_columns(quirk_fmus: dict[str, Path]) -> None:
     assert check.exit_code == 0 and "engine auto uses fmpy" in check.output
 
 
+@pytest.mark.parametrize("engine", ENGINES)
+def test_fmi3_int32_float32_boolean_outputs_are_numbers(
+    quirk_fmus: dict[str, Path], engine: str
+) -> None:
+    with Fmu(quirk_fmus["Array"], engine=engine) as fmu:
+        result = fmu.simulate(
+            stop_time=1.0, output_interval=0.1, outputs=["count", "half", "late", "total"]
+        )
+    s = result.signals
+    np.testing.assert_array_equal(s["count"], np.arange(11))
+    np.testing.assert_allclose(s["half"], T / 2, rtol=1e-7)  # a Float32: 7 digits
+    np.testing.assert_array_equal(s["late"], (T >= 0.5).astype(float))
+    np.testing.assert_allclose(s["total"], 6 * T, atol=1e-12)
+
+
+def test_check_warns_of_a_declared_capability_without_its_functions(
+    quirk_fmus: dict[str, Path], tmp_path: Path
+) -> None:
+    folder = tmp_path / "promises"
+    with zipfile.ZipFile(quirk_fmus["CsOnly"]) as archive:
+        archive.extractall(folder)
+    xml = folder / "modelDescription.xml"
+    xml.write_text(
+        xml.read_text().replace("<CoSimulation ", '<CoSimulation canGetAndSetFMUstate="true" ', 1)
+    )
+    report = check_fmu(folder)
+    assert report.ok  # railval never calls them
+    assert any(
+        "declares canGetAndSetFMUstate but does not export fmi2GetFMUstate" in w
+        for w in report.warnings
+    ), report.warnings
+
+
 # -- reuse: fresh instances, reset only after a self-test ------------------------------
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 from fmpy.validation import validate_fmu
 
 from railval.errors import FmuError, RailvalError
+from railval.fmu import binding
 from railval.fmu.description import FmuDescription
 from railval.fmu.engine import RunSpec
 from railval.fmu.package import FmuPackage
@@ -161,6 +162,14 @@ def _check_interface(
         ) as fmu:
             fmu.instantiate()
             passed.append(f"{interface}: binary loads and instantiates")
+            library = fmu._engine.loaded()
+            for flag, functions in binding.declared_functions(package, interface).items():  # type: ignore[arg-type]
+                absent = [f for f in functions if not binding.exports(library, f)]
+                if absent:
+                    warnings.append(
+                        f"{interface}: declares {flag} but does not export {', '.join(absent)} "
+                        "(railval does not call them)"
+                    )
             warnings.extend(f"{interface}: {w}" for w in fmu.warnings if w not in package.warnings)
             if fmu.engine_reason != "native supports this FMU":
                 warnings.append(f"{interface}: engine auto uses {fmu.engine} ({fmu.engine_reason})")

@@ -6,7 +6,11 @@
  *   Float64 1 u          input
  *   Float64 2 y[3]       output array, y[i] = (i + 1) t + u   (i = 0, 1, 2)
  *   Float64 3 total      output, y[0] + y[1] + y[2]
+ *   Int32   4 count      output, floor(10 t)
+ *   Float32 5 half       output, t / 2
+ *   Boolean 6 late       output, t >= 0.5
  */
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -98,4 +102,58 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h,
     *early_return = fmi3False;
     *last_successful_time = Ac->t;
     return fmi3OK;
+}
+
+fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                        fmi3Int32 values[], size_t n_values)
+{
+    if (nvr != n_values) return fmi3Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] != 4) return fmi3Error;
+        values[i] = (fmi3Int32)floor(10.0 * Ac->t + 1e-9);
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                        const fmi3Int32 values[], size_t n_values)
+{
+    (void)instance; (void)vr; (void)values; (void)n_values;
+    return nvr ? fmi3Error : fmi3OK;
+}
+
+fmi3Status fmi3GetFloat32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                          fmi3Float32 values[], size_t n_values)
+{
+    if (nvr != n_values) return fmi3Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] != 5) return fmi3Error;
+        values[i] = (fmi3Float32)(0.5 * Ac->t);
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetFloat32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                          const fmi3Float32 values[], size_t n_values)
+{
+    (void)instance; (void)vr; (void)values; (void)n_values;
+    return nvr ? fmi3Error : fmi3OK;
+}
+
+fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                          fmi3Boolean values[], size_t n_values)
+{
+    if (nvr != n_values) return fmi3Error;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] != 6) return fmi3Error;
+        values[i] = Ac->t >= 0.5 - 1e-9;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                          const fmi3Boolean values[], size_t n_values)
+{
+    (void)instance; (void)vr; (void)values; (void)n_values;
+    return nvr ? fmi3Error : fmi3OK;
 }
