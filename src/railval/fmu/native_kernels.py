@@ -400,6 +400,18 @@ def me_loop(buf, mem, y, tret, targets, rows, out, out_vr, flags):  # type: igno
     return targets.size, 0
 
 
+@njit(inline="always", cache=True)
+def _set_inputs(h, buf, comp, nu, t):  # type: ignore[no-untyped-def]
+    """Set the inputs interpolated at t; False (failure recorded) when the FMU refuses."""
+    if nu == 0:
+        return True
+    status = _set_reals(h, comp, h[H_VR], nu, _interpolate(h, buf, t))
+    if status > 1:
+        _fail(h, buf, ERR_SET_INPUTS, status, t)
+        return False
+    return True
+
+
 @njit(cache=True)
 def cs_loop(buf, start, stop, step, n_sub, i0, i1, out, out_vr, flags):  # type: ignore[no-untyped-def]
     """Communication steps of the output intervals i0 .. i1 - 1, up to ``stop``; inputs
@@ -421,12 +433,8 @@ def cs_loop(buf, start, stop, step, n_sub, i0, i1, out, out_vr, flags):  # type:
             # last one ends at the stop time
             h_step = min(start + (i * n_sub + s + 1) * step, stop) - t
             t_next = t + h_step
-            if nu > 0:
-                u = _interpolate(h, buf, t)
-                status = _set_reals(h, comp, h[H_VR], nu, u)
-                if status > 1:
-                    _fail(h, buf, ERR_SET_INPUTS, status, t)
-                    return i, FAILED
+            if not _set_inputs(h, buf, comp, nu, t):
+                return i, FAILED
             flags[:] = 0
             if h[H_FMI3]:
                 a = flags.ctypes.data
@@ -440,12 +448,8 @@ def cs_loop(buf, start, stop, step, n_sub, i0, i1, out, out_vr, flags):  # type:
                 return i, FAILED
             if _terminate_requested(h, flags):
                 return i, TERMINATE
-        if nu > 0:
-            u = _interpolate(h, buf, t_next)
-            status = _set_reals(h, comp, h[H_VR], nu, u)
-            if status > 1:
-                _fail(h, buf, ERR_SET_INPUTS, status, t_next)
-                return i, FAILED
+        if not _set_inputs(h, buf, comp, nu, t_next):
+            return i, FAILED
         status = _get_reals(h, comp, out_vr.ctypes.data, nvar, out.ctypes.data + 8 * nvar * (i + 1))
         if status > 1:
             _fail(h, buf, ERR_GET_OUTPUTS, status, start + (i + 1) * n_sub * step)

@@ -37,6 +37,8 @@ from numba import carray, cfunc, njit, types
 from numba.core.extending import intrinsic
 
 from railval.fmu import sundials
+from railval.fmu.native_kernels import _address as _int
+from railval.fmu.native_kernels import _pointer_f64 as _f64
 
 log = logging.getLogger(__name__)
 
@@ -57,31 +59,11 @@ def _load(typingctx: Any, address: Any) -> Any:
 
 
 @intrinsic
-def _f64(typingctx: Any, address: Any) -> Any:
-    sig = types.CPointer(types.float64)(types.int64)
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.inttoptr(args[0], ir.DoubleType().as_pointer())
-
-    return sig, codegen
-
-
-@intrinsic
 def _i64(typingctx: Any, address: Any) -> Any:
     sig = types.CPointer(types.int64)(types.int64)
 
     def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
         return builder.inttoptr(args[0], ir.IntType(64).as_pointer())
-
-    return sig, codegen
-
-
-@intrinsic
-def _int(typingctx: Any, pointer: Any) -> Any:
-    sig = types.int64(types.voidptr)
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.ptrtoint(args[0], ir.IntType(64))
 
     return sig, codegen
 
