@@ -68,11 +68,12 @@ QUIRKS = ("CsOnly", "MeOnly", "Types", "BadReset", "NeedsTool", "SchemaError")
 @pytest.fixture(scope="session")
 def quirk_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """The exporter-quirk test FMUs (hand-written C, tests/fmus/quirks), by pattern name;
-    ``"Array"`` is the FMI 3 one."""
+    ``"Array"`` is the FMI 3 one, ``"Fmi1"`` the FMI 1.0 one."""
     out = tmp_path_factory.mktemp("quirks")
     fmus = {
         name: build_fmu(FMU_SOURCES / f"Quirk{name}_fmi2", out / f"Quirk{name}_fmi2.fmu").fmu
         for name in QUIRKS
     }
     fmus["Array"] = build_fmu(FMU_SOURCES / "QuirkArray_fmi3", out / "QuirkArray_fmi3.fmu").fmu
+    fmus["Fmi1"] = build_fmu(FMU_SOURCES / "QuirkFmi1_fmi1", out / "QuirkFmi1_fmi1.fmu").fmu
     return fmus

@@ -334,28 +334,51 @@ SCHEDULED = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-@pytest.mark.parametrize(
-    ("xml", "message"),
-    [(FMI1, "FMI 1.0 is not supported"), (SCHEDULED, "Scheduled Execution")],
-    ids=["fmi1", "scheduled-execution"],
-)
-def test_unsupported_fmus_are_refused_by_name(tmp_path: Path, xml: str, message: str) -> None:
+def test_scheduled_execution_is_refused_by_name(tmp_path: Path) -> None:
     folder = tmp_path / "fmu"
     folder.mkdir()
-    (folder / "modelDescription.xml").write_text(xml)
+    (folder / "modelDescription.xml").write_text(SCHEDULED)
+    message = "Scheduled Execution, which railval does not support"
     simulate = runner.invoke(app, ["fmu", "simulate", str(folder)])
     assert simulate.exit_code == 2 and message in simulate.output
     check = runner.invoke(app, ["fmu", "check", str(folder)])
     assert check.exit_code == 1 and message in check.output
-    info = runner.invoke(app, ["fmu", "info", str(folder)])
-    if xml is FMI1:
-        assert info.exit_code == 2 and message in info.output
-    else:  # a valid FMI 3 description: info shows it, and says what cannot run
-        assert info.exit_code == 0
+    info = runner.invoke(app, ["fmu", "info", str(folder)])  # a valid description: shown
+    assert info.exit_code == 0 and "3.0" in info.output
     for result in (simulate, check, info):
         assert "Traceback" not in result.output
     with pytest.raises(FmuError, match=re.escape(message)):
         Fmu(folder)
+
+
+def test_fmi1_description_without_binary_is_described_and_refused(tmp_path: Path) -> None:
+    folder = tmp_path / "fmu"
+    folder.mkdir()
+    (folder / "modelDescription.xml").write_text(FMI1)
+    info = runner.invoke(app, ["fmu", "info", str(folder)])
+    assert info.exit_code == 0 and "1.0" in info.output
+    simulate = runner.invoke(app, ["fmu", "simulate", str(folder)])
+    assert simulate.exit_code == 2 and "no binary for this platform" in simulate.output
+    check = runner.invoke(app, ["fmu", "check", str(folder)])
+    assert check.exit_code == 1 and "no binary for this platform" in check.output
+    for result in (simulate, check, info):
+        assert "Traceback" not in result.output
+
+
+def test_fmi1_runs_through_fmpy(quirk_fmus: dict[str, Path]) -> None:
+    """FMI 1.0 Co-Simulation: x' = 1 + u with u held over each step, y = 2 u."""
+    inputs = pd.DataFrame({"u": T}, index=T)
+    with Fmu(quirk_fmus["Fmi1"]) as fmu:  # engine auto
+        assert fmu.engine == "fmpy" and "FMI 1.0" in fmu.engine_reason
+        result = fmu.simulate(inputs, stop_time=1.0, output_interval=0.1)
+    expected = T + np.concatenate([[0.0], np.cumsum(T[:-1] * 0.1)])
+    np.testing.assert_allclose(result.signals["x"], expected, atol=1e-12)
+    np.testing.assert_allclose(result.signals["y"], 2 * T, atol=1e-12)  # no feedthrough lag
+    native = runner.invoke(app, ["fmu", "simulate", str(quirk_fmus["Fmi1"]), "--engine", "native"])
+    assert native.exit_code == 2 and "FMI 1.0 runs with engine fmpy" in native.output
+    check = runner.invoke(app, ["fmu", "check", str(quirk_fmus["Fmi1"])])
+    assert check.exit_code == 0, check.output
+    assert "smoke run completes (engine fmpy" in check.output
 
 
 # -- FMUs that stop themselves ---------------------------------------------------------------
@@ -385,7 +408,8 @@ def test_early_end_returns_samples_unless_strict(
 
 
 @pytest.mark.parametrize(
-    "name", ["CsOnly", "MeOnly", "Types", "BadReset", "NeedsTool", "SchemaError", "Array"]
+    "name",
+    ["CsOnly", "MeOnly", "Types", "BadReset", "NeedsTool", "SchemaError", "Array", "Fmi1"],
 )
 @pytest.mark.parametrize("options", [[], ["--allow-execution-tool", "--no-validate"]])
 def test_fmu_check_predicts_fmu_simulate(

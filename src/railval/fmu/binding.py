@@ -25,7 +25,7 @@ from collections.abc import Callable
 from ctypes import byref
 from typing import Any
 
-from fmpy import fmi2, fmi3
+from fmpy import fmi1, fmi2, fmi3
 
 from railval.errors import FmuError
 from railval.fmu.description import Interface
@@ -34,7 +34,7 @@ from railval.fmu.package import FmuPackage
 log = logging.getLogger(__name__)
 
 # type name in modelDescription.xml -> the get/set suffix of its FMI functions
-_FMI2_TYPE_FUNCTIONS = {
+_FMI2_TYPE_FUNCTIONS = {  # FMI 1.0 and 2.0
     "Real": "Real",
     "Integer": "Integer",
     "Enumeration": "Integer",
@@ -127,7 +127,7 @@ _DECLARED = {
     },
 }
 
-RESET = {"2": "fmi2Reset", "3": "fmi3Reset"}
+RESET = {"1": "fmi1ResetSlave", "2": "fmi2Reset", "3": "fmi3Reset"}
 
 
 def _major(fmi_version: str) -> str:
@@ -156,7 +156,7 @@ def declared_functions(package: FmuPackage, interface: Interface) -> dict[str, t
     md = package.model_description
     part = md.modelExchange if interface == "ModelExchange" else md.coSimulation
     declared: dict[str, tuple[str, ...]] = {}
-    for flag, functions in _DECLARED[_major(md.fmiVersion)].items():
+    for flag, functions in _DECLARED.get(_major(md.fmiVersion), {}).items():
         if getattr(part, flag, False):
             declared[flag] = functions
     return declared
@@ -223,11 +223,22 @@ def load_library(package: FmuPackage, interface: Interface) -> Any:
     """
     md = package.model_description
     major = _major(md.fmiVersion)
+    part = md.modelExchange if interface == "ModelExchange" else md.coSimulation
+    if major == "1":  # FMPy's own classes: they bind every FMI 1.0 function or fail
+        cls = fmi1.FMU1Model if interface == "ModelExchange" else fmi1.FMU1Slave
+        try:
+            return cls(
+                guid=md.guid,
+                modelIdentifier=part.modelIdentifier,
+                unzipDirectory=str(package.root),
+                instanceName=part.modelIdentifier,
+            )
+        except Exception as exc:  # a missing symbol or a library that does not load
+            raise FmuError(f"the FMI 1.0 binary does not load: {exc}", path=package.path) from exc
     if (major, interface) not in _CLASSES:
         raise FmuError(
             f"FMI {md.fmiVersion} {interface} is not supported by this engine", path=package.path
         )
-    part = md.modelExchange if interface == "ModelExchange" else md.coSimulation
     try:
         fmu = _CLASSES[(major, interface)](
             guid=md.guid,
@@ -251,6 +262,21 @@ def load_library(package: FmuPackage, interface: Interface) -> Any:
 
 def instantiate(fmu: Any, interface: Interface, logger: Callable[..., None] | None) -> None:
     """Create (or re-create) the instance of a loaded library ``fmu``; raises FMPy's error."""
+    if isinstance(fmu, fmi1._FMU1):
+        callbacks = None
+        if logger is not None:
+            callbacks = fmi1.fmi1CallbackFunctions()
+            callbacks.logger = fmi1.fmi1CallbackLoggerTYPE(logger)
+            callbacks.allocateMemory = fmi1.fmi1CallbackAllocateMemoryTYPE(fmi1.calloc)
+            callbacks.freeMemory = fmi1.fmi1CallbackFreeMemoryTYPE(fmi1.free)
+            callbacks.stepFinished = None
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(byref(callbacks))
+        fmu.instantiate(functions=callbacks)
+        if not fmu.component:
+            raise RuntimeError("fmiInstantiate returned NULL")
+        return
     if isinstance(fmu, fmi2._FMU2):
         callbacks = None
         if logger is not None:
@@ -273,11 +299,18 @@ def free_instance(fmu: Any) -> None:
     if fmu.component:
         if isinstance(fmu, fmi2._FMU2):
             fmu.fmi2FreeInstance(fmu.component)
+        elif isinstance(fmu, fmi1.FMU1Slave):
+            fmu.fmi1FreeSlaveInstance(fmu.component)
+        elif isinstance(fmu, fmi1.FMU1Model):
+            fmu.fmi1FreeModelInstance(fmu.component)
         else:
             fmu.fmi3FreeInstance(fmu.component)
     fmu.component = None
 
 
 def exports(fmu: Any, name: str) -> bool:
-    """True when the loaded library exports ``name``."""
-    return name not in fmu.missing_functions
+    """True when the loaded library exports ``name`` (FMI 1.0: FMPy binds every function
+    of the interface or refuses to load, so only the interface's own functions count)."""
+    if hasattr(fmu, "missing_functions"):
+        return name not in fmu.missing_functions
+    return name in getattr(fmu, "_functions", {})

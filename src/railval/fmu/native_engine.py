@@ -119,6 +119,12 @@ class NativeEngine(FmpyEngine):
     def __init__(self, package: FmuPackage, interface: Interface, reuse: Reuse = "fresh") -> None:
         super().__init__(package, interface, reuse)
         md = package.model_description
+        if md.fmiVersion.startswith("1."):
+            raise FmuError(
+                "engine native runs FMI 2.0 and 3.0 FMUs; FMI 1.0 runs with engine fmpy "
+                "(engine auto chooses it)",
+                path=package.path,
+            )
         self._fmi3 = md.fmiVersion.startswith("3")
         self._vrs = {v.name: int(v.valueReference) for v in md.modelVariables}
         self._nx = int(md.numberOfContinuousStates)

@@ -50,15 +50,14 @@ def read_description(source: Path, *, origin: Path | None = None, validate: bool
     Raises
     ------
     FmuError
-        When the XML is missing, malformed, of an unsupported FMI version, or (with
+        When the XML is missing, malformed, of an unknown FMI version, or (with
         ``validate``) invalid against the FMI schema.
     """
     origin = origin or source
     version = _declared_version(source)
-    if version is not None and version.startswith("1."):
+    if version is not None and not version.startswith(("1.", "2.", "3.")):
         raise FmuError(
-            f"FMI {version} is not supported: railval runs FMI 2.0 and 3.0 FMUs; export "
-            "the model as FMI 2.0 or 3.0 (every current tool can)",
+            f"FMI {version} is not supported: railval runs FMI 1.0 (through FMPy), 2.0 and 3.0",
             path=origin,
         )
     try:

@@ -63,6 +63,8 @@ def choose_engine(description: FmuDescription, engine: str) -> tuple[str, str]:
     """The engine to use and why (``auto``: native where it supports the FMU)."""
     if engine != "auto":
         return engine, "as asked"
+    if description.fmi_version.startswith("1."):
+        return "fmpy", "FMI 1.0 runs through FMPy's own loops"
     arrays = [v.name for v in description.variables if v.dimensions and v.causality == "output"]
     if arrays:
         return "fmpy", f"outputs {', '.join(arrays[:3])} are arrays, which native does not record"
