@@ -85,6 +85,8 @@ def test_me_only_fmu_runs_in_model_exchange(quirk_fmus: dict[str, Path], engine:
     # fmpy sets inputs only between output steps, hence its looser bound
     tolerance = 1e-5 if engine == "native" else 0.1
     np.testing.assert_allclose(result.signals["x"], T + T**2 / 2, atol=tolerance)
+    lag_warned = any("reach the model late" in w for w in result.warnings)
+    assert lag_warned == (engine == "fmpy")
 
 
 def test_asking_for_an_interface_the_binary_lacks_names_the_functions(

@@ -355,6 +355,12 @@ class Fmu:
                 "not recorded (String/Binary values are not numbers): " + ", ".join(skipped)
             )
         output_names = tuple(n for n in requested if n not in skipped)
+        if self._engine.name == "fmpy" and self.interface == "ModelExchange" and inputs is not None:
+            warnings.append(
+                "engine fmpy sets Model Exchange inputs only between output steps (FMPy's "
+                "loop), so time-varying inputs reach the model late; engine native "
+                "interpolates them at the solver's time"
+            )
         input_time, input_values = (
             (None, {}) if inputs is None else self._input_arrays(inputs, start_time, stop_time)
         )
