@@ -348,3 +348,21 @@ def test_interrupted_run_exits_130_and_writes_nothing(
         assert "interrupted" in result.output
         assert "Traceback" not in result.output
         assert not (folder / "runs").exists() or not any((folder / "runs").iterdir())
+
+
+def test_case_check_reports_what_would_make_the_verdict_incomplete(
+    cases: dict[str, Path],
+) -> None:
+    """A zone left with 2 sections: case check says so before simulating (exit 1) and the
+    run ends incomplete (exit 1), each naming the zone."""
+    with copy_of(cases["nominal"], "two-in-zone-2") as folder:
+        sections = pd.read_csv(folder / "sections.csv", dtype={"id": str})
+        drop = sections.index[sections["zone"] == 2][0]
+        sections.drop(index=drop).to_csv(folder / "sections.csv", index=False)
+        check = runner.invoke(app, ["case", "check", str(folder)])
+        assert check.exit_code == 1, check.output
+        assert "zone 2 has 2 section(s); Method 2 requires at least 3" in check.output
+        assert "verdict would be incomplete" in check.output
+        run = runner.invoke(app, ["run", str(folder), "--workers", "1", "--no-save"])
+        assert run.exit_code == 1 and "verdict: incomplete" in run.output
+        assert "zone 2 has 2 section(s)" in run.output

@@ -168,14 +168,57 @@ def test_nan_is_reported_with_section_and_signal() -> None:
     assert scores_by_quantity(result)["q_max"].n == 23  # the bad pair is left out
 
 
-def test_fifteen_versus_three_sections_warns_about_imbalance() -> None:
-    result = score(design_table(sections={1: 15}), PROFILE)
-    warned = messages(result, "unequal_zones")
+def test_fifteen_versus_three_sections_is_incomplete_by_default(tmp_path: Path) -> None:
+    """The seed slides: equal numbers of sections per zone are required; a user profile
+    may relax the rule to a warning."""
+    table = design_table(sections={1: 15})
+    result = score(table, PROFILE)
+    errors = [f.message for f in result.errors if f.code == "unequal_zones"]
     assert any(
-        m.startswith("ÿ*_max: sections per zone differ (zone 1: 15, zone 2: 3") for m in warned
+        m.startswith("ÿ*_max: sections per zone differ (zone 1: 15, zone 2: 3") for m in errors
     )
-    assert not result.errors  # a warning, not an error
-    assert result.verdict == "validated"
+    assert result.verdict == "incomplete"
+    relaxed = tmp_path / "relaxed.toml"
+    relaxed.write_text('[design]\nequal_sections_per_zone = { value = "warning" }\n')
+    lenient = score(table, load_profile(relaxed))
+    assert not lenient.errors and lenient.verdict == "validated"
+    assert any("reported only" in m for m in messages(lenient, "unequal_zones"))
+
+
+def test_quasi_static_quantities_take_zone_one_values() -> None:
+    """Table 3 of the seed paper needs zone-1 values in the quasi-static quantities."""
+    result = score(design_table(), PROFILE)
+    for qid in ("sum_y_qst", "y_q_qst", "q_qst"):
+        s = scores_by_quantity(result)[qid]
+        assert s.sections_per_zone == {1: 3, 2: 3, 3: 3, 4: 3} and s.n == 24
+        assert PROFILE.quantities[qid].zones.status == "seed"
+
+
+def test_fewer_than_24_values_is_incomplete() -> None:
+    table = design_table()
+    drop = (
+        (table["quantity"] == "q_max")
+        & (table["section"] == "Z4-S02")
+        & (table["signal"] == "trail")
+    )
+    result = score(table[~drop], PROFILE)
+    assert result.verdict == "incomplete"
+    assert "Q_max: 23 value(s); Method 2 requires at least 24 per quantity" in messages(
+        result, "too_few_values"
+    )
+
+
+def test_duplicate_rows_and_a_section_in_two_zones_are_errors() -> None:
+    table = design_table()
+    duplicate = table[table["quantity"] == "q_max"].head(1)
+    moved = table.copy()
+    moved.loc[(moved["section"] == "Z1-S00") & (moved["quantity"] == "q_max"), "zone"] = 2
+    result = score(pd.concat([table, duplicate]), PROFILE)
+    assert result.verdict == "incomplete"
+    assert any("appears more than once" in m for m in messages(result, "duplicate_value"))
+    assert "section Z1-S00 appears in zones 1, 2" in messages(
+        score(moved, PROFILE), "section_in_two_zones"
+    )
 
 
 def test_missing_quantity_and_unknown_quantity() -> None:

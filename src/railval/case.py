@@ -381,6 +381,20 @@ def _scalar(value: Any) -> Any:
     return value
 
 
+def design_table(case: Case) -> pd.DataFrame:
+    """The comparison the case sets up, one row per section, quantity and signal
+    (``section``, ``zone``, ``quantity``, ``signal``), before anything is simulated:
+    what :func:`railval.method2.design_findings` checks."""
+    rows = [
+        (section.id, section.zone, qid, sid)
+        for section in case.sections
+        for qid, signal_ids in case.quantities.items()
+        if section.zone in case.profile.quantities[qid].zones.value
+        for sid in signal_ids
+    ]
+    return pd.DataFrame(rows, columns=["section", "zone", "quantity", "signal"])
+
+
 def check_case(case: Case, fmu_names: Mapping[str, set[str]] | None = None) -> list[str]:
     """Every problem of the case's data files and its mapping to the FMU.
 

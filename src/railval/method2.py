@@ -5,10 +5,13 @@ values over all its signals and sections give a mean and a standard deviation; e
 divided by its validation limit (the mean by magnitude). The model is validated when,
 for every quantity, both normalised values are <= 1 (DOMAIN.md §2, from the seeds).
 
-Before scoring, the design of the comparison is checked and every problem collected:
-minimum sections per zone, minimum signals per quantity, missing or non-finite values,
-and unequal numbers of sections per zone (the seeds show that many easy sections in
-one zone can hide a weak model). Errors make the verdict ``incomplete``.
+Before scoring, the design of the comparison is checked and every problem collected
+(:func:`design_findings`, also used by ``railval case check`` before anything is
+simulated): at least 3 sections per zone, 2 signals and 24 values per quantity, equal
+numbers of sections per zone (an error by default: the seeds show that many easy
+sections in one zone can hide a weak model), no duplicate (section, signal) values, no
+section in two zones; missing or non-finite values. Errors make the verdict
+``incomplete``.
 """
 
 from __future__ import annotations
@@ -158,10 +161,15 @@ def _check_table(table: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def _score_quantity(
-    q: Quantity, rows: pd.DataFrame, profile: Profile, findings: list[Finding]
-) -> QuantityScore:
+def _design_of_quantity(q: Quantity, rows: pd.DataFrame, profile: Profile) -> list[Finding]:
+    """Design findings of one quantity's rows (values not needed).
+
+    The seed slides require every quantity in at least 3 sections per zone, at least 24
+    compared values, and equal numbers of sections from the zones; the profile carries
+    each rule with its status (``design.*``).
+    """
     design = profile.design
+    findings: list[Finding] = []
     zones = list(q.zones.value)
     outside = rows[~rows["zone"].isin(zones)]
     if len(outside):
@@ -174,6 +182,108 @@ def _score_quantity(
                 q.id,
             )
         )
+    rows = rows[rows["zone"].isin(zones)]
+    duplicated = rows[rows.duplicated(["section", "signal"], keep="first")]
+    for _, r in duplicated.iterrows():
+        findings.append(
+            Finding(
+                "error",
+                "duplicate_value",
+                f"{q.symbol}: section {r['section']}, signal {r['signal']} appears more than "
+                "once",
+                q.id,
+                int(r["zone"]),
+            )
+        )
+    per_zone = {z: int(rows.loc[rows["zone"] == z, "section"].nunique()) for z in zones}
+    for zone, count in per_zone.items():
+        if count < design.min_sections_per_zone.value:
+            findings.append(
+                Finding(
+                    "error",
+                    "too_few_sections",
+                    f"{q.symbol}: zone {zone} has {count} section(s); Method 2 requires at least "
+                    f"{design.min_sections_per_zone.value}",
+                    q.id,
+                    zone,
+                )
+            )
+    counts = list(per_zone.values())
+    if counts and min(counts) > 0 and max(counts) != min(counts):  # seed rule: equal counts
+        listing = ", ".join(f"zone {z}: {c}" for z, c in per_zone.items())
+        error = design.equal_sections_per_zone.value == "error"
+        findings.append(
+            Finding(
+                "error" if error else "warning",
+                "unequal_zones",
+                f"{q.symbol}: sections per zone differ ({listing}); Method 2 requires equal "
+                "numbers per zone (many easy sections in one zone can hide a weak model)"
+                + ("" if error else "; reported only, as the profile allows"),
+                q.id,
+            )
+        )
+    signals = int(rows["signal"].nunique())
+    if signals < design.min_signals_per_quantity.value:
+        findings.append(
+            Finding(
+                "error",
+                "too_few_signals",
+                f"{q.symbol}: {signals} signal(s); Method 2 requires at least "
+                f"{design.min_signals_per_quantity.value} per quantity",
+                q.id,
+            )
+        )
+    n = len(rows)
+    if n < design.min_values_per_quantity.value:
+        findings.append(
+            Finding(
+                "error",
+                "too_few_values",
+                f"{q.symbol}: {n} value(s); Method 2 requires at least "
+                f"{design.min_values_per_quantity.value} per quantity",
+                q.id,
+            )
+        )
+    return findings
+
+
+def design_findings(table: pd.DataFrame, profile: Profile) -> list[Finding]:
+    """Every design finding of a comparison, from its rows alone (``section``, ``zone``,
+    ``quantity``, ``signal``; values not needed): what would make the verdict
+    ``incomplete`` before anything is simulated."""
+    rows = table.copy()
+    rows["zone"] = pd.to_numeric(rows["zone"], errors="coerce").astype(int)
+    findings: list[Finding] = []
+    zones_of = rows.groupby("section")["zone"].unique()
+    for section, zones in zones_of.items():
+        if len(zones) > 1:
+            findings.append(
+                Finding(
+                    "error",
+                    "section_in_two_zones",
+                    f"section {section} appears in zones {', '.join(map(str, sorted(zones)))}",
+                )
+            )
+    for qid in sorted(set(rows["quantity"]) - set(profile.quantities)):
+        findings.append(
+            Finding(
+                "error", "unknown_quantity", f"quantity '{qid}' is not in profile {profile.id}", qid
+            )
+        )
+    for qid, q in profile.quantities.items():
+        q_rows = rows[rows["quantity"] == qid]
+        if q_rows.empty:
+            findings.append(Finding("error", "missing_quantity", f"{q.symbol}: no values", qid))
+            continue
+        findings.extend(_design_of_quantity(q, q_rows, profile))
+    return findings
+
+
+def _score_quantity(
+    q: Quantity, rows: pd.DataFrame, profile: Profile, findings: list[Finding]
+) -> QuantityScore:
+    design = profile.design
+    zones = list(q.zones.value)
     rows = rows[rows["zone"].isin(zones)]
     bad = rows[~(np.isfinite(rows["simulated"]) & np.isfinite(rows["measured"]))]
     for _, r in bad.iterrows():
@@ -189,42 +299,7 @@ def _score_quantity(
         )
     rows = rows.drop(bad.index)
     per_zone = {z: int(rows.loc[rows["zone"] == z, "section"].nunique()) for z in zones}
-    for zone, count in per_zone.items():
-        if count < design.min_sections_per_zone.value:
-            findings.append(
-                Finding(
-                    "error",
-                    "too_few_sections",
-                    f"{q.symbol}: zone {zone} has {count} section(s); Method 2 requires at least "
-                    f"{design.min_sections_per_zone.value}",
-                    q.id,
-                    zone,
-                )
-            )
-    counts = [c for c in per_zone.values() if c > 0]
-    if counts and max(counts) > design.max_zone_count_ratio.value * min(counts):
-        listing = ", ".join(f"zone {z}: {c}" for z, c in per_zone.items())
-        findings.append(
-            Finding(
-                "warning",
-                "unequal_zones",
-                f"{q.symbol}: sections per zone differ ({listing}); "
-                f"more than {design.max_zone_count_ratio.value:g}x between zones can hide a weak "
-                "model in the easy zones (use equal numbers per zone)",
-                q.id,
-            )
-        )
     signals = int(rows["signal"].nunique())
-    if signals < design.min_signals_per_quantity.value:
-        findings.append(
-            Finding(
-                "error",
-                "too_few_signals",
-                f"{q.symbol}: {signals} signal(s); Method 2 requires at least "
-                f"{design.min_signals_per_quantity.value} per quantity",
-                q.id,
-            )
-        )
     differences = (rows["simulated"] - rows["measured"]).to_numpy()
     n = differences.size
     ddof = design.std_ddof.value
@@ -292,21 +367,12 @@ def score(table: pd.DataFrame, profile: Profile) -> Method2Result:
         The table lacks a required column or has rows without a zone.
     """
     rows = _check_table(table)
-    findings: list[Finding] = []
-    unknown = sorted(set(rows["quantity"]) - set(profile.quantities))
-    for qid in unknown:
-        findings.append(
-            Finding(
-                "error", "unknown_quantity", f"quantity '{qid}' is not in profile {profile.id}", qid
-            )
-        )
+    findings = design_findings(rows, profile)
     scores = []
     for qid, q in profile.quantities.items():
         q_rows = rows[rows["quantity"] == qid]
-        if q_rows.empty:
-            findings.append(Finding("error", "missing_quantity", f"{q.symbol}: no values", qid))
-            continue
-        scores.append(_score_quantity(q, q_rows, profile, findings))
+        if not q_rows.empty:
+            scores.append(_score_quantity(q, q_rows, profile, findings))
     provisional = tuple(profile.provisional_limits())
     if provisional:
         symbols = ", ".join(profile.quantities[q].symbol for q in provisional)

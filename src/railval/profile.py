@@ -153,6 +153,8 @@ class Design:
     std_ddof: Sourced
     max_zone_count_ratio: Sourced
     percentile_method: Sourced
+    min_values_per_quantity: Sourced
+    equal_sections_per_zone: Sourced
 
 
 @dataclass(frozen=True)
@@ -282,8 +284,15 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
             ("std_ddof", int),
             ("max_zone_count_ratio", (int, float)),
             ("percentile_method", str),
+            ("min_values_per_quantity", int),
+            ("equal_sections_per_zone", str),
         )
     }
+    rule = design_values.get("equal_sections_per_zone")
+    if rule is not None and rule.value not in ("error", "warning"):
+        r.problems.append(
+            f"design.equal_sections_per_zone: '{rule.value}' is neither 'error' nor 'warning'"
+        )
     zones: dict[int, Zone] = {}
     for key, node in tree.get("zones", {}).items():
         where = f"zones.{key}"

@@ -55,12 +55,27 @@ def _load_and_check(folder: Path):  # type: ignore[no-untyped-def]
 
 @app.command("check")
 def check(folder: Path = typer.Argument(..., help="Case folder.")) -> None:
-    """Read everything in a case folder and list all problems at once (exit 2 if any).
+    """Read everything in a case folder and list all problems at once (exit 2 if any);
+    then the Method 2 design of the comparison: what would make the verdict incomplete
+    (exit 1 if anything).
 
     Example: railval case check cases/coach-demo
     """
     with exit_on_error():
         case, _ = _load_and_check(folder)
+        from railval.case import design_table
+        from railval.method2 import design_findings
+
+        design = design_findings(design_table(case), case.profile)
+    for finding in design:
+        label = "[red]incomplete:[/]" if finding.severity == "error" else "[yellow]warning:[/]"
+        console.print(f"{label} {escape(finding.message)}", highlight=False)
+    if any(f.severity == "error" for f in design):
+        console.print(
+            f"[bold red]{escape(str(folder))}: the Method 2 verdict would be incomplete[/] "
+            f"({sum(f.severity == 'error' for f in design)} design problem(s))"
+        )
+        raise typer.Exit(ExitCode.FAILED)
     console.print(
         f"[bold green]{escape(str(folder))}: no problems[/] ({len(case.sections)} sections, "
         f"{len(case.quantities)} quantities{', synthetic' if case.synthetic else ''})"
