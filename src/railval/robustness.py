@@ -1,0 +1,696 @@
+"""The section-selection study: how often does the Method 2 verdict hold over many
+combinations of a case's sections?
+
+After the seed paper "Model validation - a random or a reliable result?" (DynoTRAIN
+pools of 25 sections per test zone; 250,000 random combinations per setting; Tables 2
+and 3): choose k_z of the n_z sections of each zone z, score every quantity with
+EN 14363:2016 Method 2 on the chosen sections only, and count the combinations that
+validate.
+
+A combination costs additions only: per section and quantity the differences
+(simulation - measurement) over its signals are reduced to sufficient statistics
+(count, sum and sum of squares of the differences, shifted by the pool's mean for
+accuracy), and, per zone, the sums of every k-subset are precomputed when they fit
+(``C(n_z, k_z)`` rows). The compiled kernels (numba, parallel) draw combinations
+uniformly (a counter-based random generator: results depend on the seed only, never on
+the number of cores) or enumerate them all exactly.
+
+A combination "validates" when every quantity has at least the profile's minimum number
+of values and both normalised values are <= 1 (the verdict of
+:func:`railval.method2.score` on the same rows; tested combination by combination).
+Whether the profile accepts the *selection* (equal sections per zone, >= 3 per zone) is
+reported beside it (:attr:`Setting.design_errors`), not mixed into the share.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numba import njit, prange
+
+from railval.errors import InputError
+from railval.method2 import COLUMNS
+from railval.profile import Profile
+
+DEFAULT_SAMPLES = 250_000  # the seeds' number of random combinations per setting
+DEFAULT_EXACT_LIMIT = 2_000_000_000  # combinations enumerated when --exact is not given
+TABLE_LIMIT_BYTES = 256 * 2**20  # largest per-zone subset table
+EXACT_VALUES_LIMIT = 1_000_000  # combinations whose normalised values are kept exactly
+HISTOGRAM_BINS = 1024
+MAX_BLOCKS = 64  # blocks of combinations, each with its own histogram
+Z95 = 1.959963984540054  # two-sided 95 % normal quantile
+
+
+@dataclass(frozen=True)
+class Pool:
+    """The sufficient statistics of a case's sections, ready for the kernels.
+
+    Attributes
+    ----------
+    quantities
+        Profile ids, in profile order.
+    zones
+        Zone numbers, ascending.
+    sections
+        Section ids per zone.
+    stats
+        ``[section, quantity, 3]``: count, sum and sum of squares of the shifted
+        differences, sections in zone order.
+    shift
+        Per quantity the pool's mean difference, subtracted before summing. [unit]
+    limits
+        ``[quantity, 2]``: validation limits of the mean and the standard deviation.
+    """
+
+    quantities: tuple[str, ...]
+    zones: tuple[int, ...]
+    sections: tuple[tuple[str, ...], ...]
+    stats: np.ndarray
+    shift: np.ndarray
+    limits: np.ndarray
+    ddof: int
+    min_values: int
+
+    @property
+    def sizes(self) -> tuple[int, ...]:
+        """Sections per zone."""
+        return tuple(len(s) for s in self.sections)
+
+
+def build_pool(table: pd.DataFrame, profile: Profile) -> Pool:
+    """Reduce a tidy characteristic-value table (as :func:`railval.method2.score` takes)
+    to per-section sufficient statistics.
+
+    Raises
+    ------
+    InputError
+        Missing columns, a section in two zones, non-finite values, unknown quantities.
+    """
+    missing = [c for c in COLUMNS if c not in table.columns]
+    if missing:
+        raise InputError(f"characteristic-value table lacks column(s) {', '.join(missing)}")
+    rows = table.loc[:, list(COLUMNS)].copy()
+    rows["zone"] = pd.to_numeric(rows["zone"], errors="coerce")
+    rows["difference"] = pd.to_numeric(rows["simulated"], errors="coerce") - pd.to_numeric(
+        rows["measured"], errors="coerce"
+    )
+    problems = []
+    if rows["zone"].isna().any():
+        problems.append("rows without a numeric zone")
+    bad = rows[~np.isfinite(rows["difference"].to_numpy(dtype=float))]
+    problems += [
+        f"section {r.section}, quantity {r.quantity}, signal {r.signal}: value missing or "
+        "not finite"
+        for r in bad.head(10).itertuples()
+    ]
+    unknown = sorted(set(rows["quantity"]) - set(profile.quantities))
+    problems += [f"quantity '{q}' is not in profile {profile.id}" for q in unknown]
+    zones_of = rows.groupby("section")["zone"].nunique()
+    problems += [f"section {s} appears in more than one zone" for s in zones_of[zones_of > 1].index]
+    if problems:
+        raise InputError(
+            "the characteristic values cannot be used for the study", problems=problems
+        )
+    rows["zone"] = rows["zone"].astype(int)
+    quantities = tuple(q for q in profile.quantities if q in set(rows["quantity"]))
+    # each quantity only in its profile zones, as Method 2 scores it
+    keep = np.array(
+        [
+            z in profile.quantities[q].zones.value
+            for q, z in zip(rows["quantity"], rows["zone"], strict=True)
+        ],
+        dtype=bool,
+    )
+    rows = rows[keep]
+    zones = tuple(sorted(set(rows["zone"])))
+    sections = tuple(
+        tuple(sorted(set(rows.loc[rows["zone"] == z, "section"].astype(str)))) for z in zones
+    )
+    order = [s for zone_sections in sections for s in zone_sections]
+    index = {s: i for i, s in enumerate(order)}
+    q_index = {q: i for i, q in enumerate(quantities)}
+    shift = np.zeros(len(quantities))
+    for q, group in rows.groupby("quantity"):
+        shift[q_index[str(q)]] = float(group["difference"].mean())
+    stats = np.zeros((len(order), len(quantities), 3))
+    section_at = rows["section"].astype(str).map(index).to_numpy(dtype=np.int64)
+    quantity_at = rows["quantity"].astype(str).map(q_index).to_numpy(dtype=np.int64)
+    shifted = rows["difference"].to_numpy(dtype=float) - shift[quantity_at]
+    cells = section_at * len(quantities) + quantity_at
+    size = len(order) * len(quantities)
+    stats[..., 0] = np.bincount(cells, minlength=size).reshape(stats.shape[:2])
+    stats[..., 1] = np.bincount(cells, shifted, minlength=size).reshape(stats.shape[:2])
+    stats[..., 2] = np.bincount(cells, shifted**2, minlength=size).reshape(stats.shape[:2])
+    limits = np.array(
+        [
+            [profile.quantities[q].limit_mean.value, profile.quantities[q].limit_std.value]
+            for q in quantities
+        ],
+        dtype=float,
+    )
+    return Pool(
+        quantities=quantities,
+        zones=zones,
+        sections=sections,
+        stats=stats,
+        shift=shift,
+        limits=limits,
+        ddof=int(profile.design.std_ddof.value),
+        min_values=int(profile.design.min_values_per_quantity.value),
+    )
+
+
+# -- compiled kernels ---------------------------------------------------------------------
+
+
+@njit(inline="always", cache=True)
+def _splitmix(x):  # type: ignore[no-untyped-def]
+    x = (x + np.uint64(0x9E3779B97F4A7C15)) & np.uint64(0xFFFFFFFFFFFFFFFF)
+    z = x
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(inline="always", cache=True)
+def _uniform_index(key, m):  # type: ignore[no-untyped-def]
+    """An integer uniform in [0, m) from the 64-bit key (53 random bits; m < 2^40)."""
+    u = float(_splitmix(key) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    k = int(u * m)
+    return min(k, m - 1)
+
+
+@njit(inline="always", cache=True)
+def _judge(acc, shift, limits, ddof, min_values, norm, fails):  # type: ignore[no-untyped-def]
+    """Normalised mean and std per quantity into ``norm``; True when all <= 1."""
+    ok = True
+    for q in range(acc.shape[0]):
+        n = acc[q, 0]
+        if n < min_values or n <= ddof:
+            norm[q, 0] = np.inf
+            norm[q, 1] = np.inf
+            fails[q, 2] += 1
+            ok = False
+            continue
+        m = acc[q, 1] / n
+        var = (acc[q, 2] - acc[q, 1] * m) / (n - ddof)
+        std = math.sqrt(var) if var > 0.0 else 0.0
+        nm = abs(m + shift[q]) / limits[q, 0]
+        ns = std / limits[q, 1]
+        norm[q, 0] = nm
+        norm[q, 1] = ns
+        if nm > 1.0:
+            fails[q, 0] += 1
+            ok = False
+        if ns > 1.0:
+            fails[q, 1] += 1
+            ok = False
+    return ok
+
+
+@njit(parallel=True, cache=True)
+def _run_blocks(  # type: ignore[no-untyped-def]
+    tables,
+    offsets,
+    counts,
+    shift,
+    limits,
+    ddof,
+    min_values,
+    seed,
+    first,
+    total,
+    block,
+    exact,
+    keep,
+    values,
+    hi,
+    hist,
+    validated,
+    fails,
+    maxima,
+):
+    """Combinations ``first .. first + total - 1`` in blocks of ``block``.
+
+    tables: concatenated per-zone subset tables [rows, Q, 3] (zone z at offsets[z], with
+    counts[z] rows); a combination picks one row per zone: drawn (exact False) or the
+    mixed-radix digits of its index (exact True). Per block: validated count, per quantity
+    failures (mean, std, too few values), maxima; values kept when ``keep``, else
+    histograms over [0, hi).
+    """
+    n_blocks = (total + block - 1) // block
+    nz = counts.size
+    nq = shift.size
+    nb = hist.shape[3] if hist.ndim == 4 else 1
+    for b in prange(n_blocks):
+        acc = np.zeros((nq, 3))
+        norm = np.zeros((nq, 2))
+        lo = b * block
+        up = min(total, lo + block)
+        for i in range(lo, up):
+            c = first + i
+            acc[:] = 0.0
+            rest = c
+            for z in range(nz):
+                if exact:
+                    row = rest % counts[z]
+                    rest //= counts[z]
+                else:
+                    key = (np.uint64(seed) * np.uint64(0x100000001B3)) ^ (
+                        np.uint64(c) * np.uint64(nz) + np.uint64(z)
+                    )
+                    row = _uniform_index(key, counts[z])
+                r = offsets[z] + row
+                for q in range(nq):
+                    acc[q, 0] += tables[r, q, 0]
+                    acc[q, 1] += tables[r, q, 1]
+                    acc[q, 2] += tables[r, q, 2]
+            if _judge(acc, shift, limits, ddof, min_values, norm, fails[b]):
+                validated[b] += 1
+            for q in range(nq):
+                for k in range(2):
+                    v = norm[q, k]
+                    if v > maxima[b, q, k]:
+                        maxima[b, q, k] = v
+                    if keep:
+                        values[i, q, k] = v
+                    else:
+                        j = int(v / hi[q, k] * nb) if v < hi[q, k] else nb - 1
+                        hist[b, q, k, j] += 1
+
+
+def combination_order(pool: Pool, per_zone: Sequence[int]) -> list[tuple[str, ...]]:
+    """The sections of every combination in the kernels' enumeration order: zone subsets
+    in :func:`itertools.combinations` order, the first zone's subset changing fastest."""
+    subsets = [
+        list(itertools.combinations(s, k)) for s, k in zip(pool.sections, per_zone, strict=True)
+    ]
+    return [
+        tuple(itertools.chain.from_iterable(reversed(combo)))
+        for combo in itertools.product(*reversed(subsets))
+    ]
+
+
+def _subset_table(stats: np.ndarray, k: int) -> np.ndarray:
+    """Sums of the statistics over every k-subset of a zone's sections, in the order of
+    :func:`itertools.combinations`."""
+    n = stats.shape[0]
+    subsets = np.array(list(itertools.combinations(range(n), k)), dtype=np.int64)
+    return stats[subsets].sum(axis=1)
+
+
+# -- the study ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BoxStats:
+    """Box-plot statistics of one normalised value over the combinations. [-]"""
+
+    minimum: float
+    q1: float
+    median: float
+    q3: float
+    maximum: float
+    whisker_low: float
+    whisker_high: float
+    exact: bool
+    resolution: float  # half a histogram bin when not exact, else 0
+
+
+@dataclass(frozen=True)
+class Setting:
+    """The result of one selection setting (k sections per zone).
+
+    Attributes
+    ----------
+    per_zone
+        Sections chosen per zone.
+    combinations
+        Number of distinct combinations, exact.
+    evaluated
+        Combinations scored (all of them when ``exact``).
+    exact
+        Enumerated (True) or sampled uniformly (False).
+    share
+        Share of evaluated combinations that validate. [-]
+    ci_low, ci_high
+        95 % Wilson interval of the share (equal to ``share`` when exact). [-]
+    failures
+        Per quantity: shares of combinations failing on the mean, on the standard
+        deviation, and with too few values. [-]
+    box
+        Per quantity and ``"mean"``/``"std"``: box-plot statistics of the normalised
+        values.
+    design_errors
+        What the profile's design rules say of such a selection (e.g. unequal sections
+        per zone: the verdict would be ``incomplete``).
+    """
+
+    per_zone: dict[int, int]
+    combinations: int
+    evaluated: int
+    exact: bool
+    seed: int | None
+    share: float
+    ci_low: float
+    ci_high: float
+    failures: dict[str, dict[str, float]]
+    box: dict[str, dict[str, BoxStats]]
+    design_errors: tuple[str, ...] = ()
+
+    @property
+    def label(self) -> str:
+        """``3`` for 3 per zone, ``1: 5, 2-4: 3`` style otherwise."""
+        counts = list(self.per_zone.values())
+        if len(set(counts)) == 1:
+            return str(counts[0])
+        return ", ".join(f"{z}: {k}" for z, k in self.per_zone.items())
+
+
+@dataclass(frozen=True)
+class Study:
+    """Every setting of one case, and the full case's own margin."""
+
+    name: str
+    quantities: tuple[str, ...]
+    symbols: dict[str, str]
+    pool_sizes: dict[int, int]
+    full_margin: float
+    settings: tuple[Setting, ...] = field(default_factory=tuple)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (counts as exact integers)."""
+        out = asdict(self)
+        return _finite(out)
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
+
+
+def combinations_count(sizes: Sequence[int], per_zone: Sequence[int]) -> int:
+    """Number of combinations choosing ``per_zone[z]`` of ``sizes[z]`` in each zone."""
+    return math.prod(math.comb(n, k) for n, k in zip(sizes, per_zone, strict=True))
+
+
+def wilson(successes: int, n: int) -> tuple[float, float]:
+    """95 % Wilson score interval of a binomial share."""
+    if n == 0:
+        return (math.nan, math.nan)
+    p = successes / n
+    denominator = 1.0 + Z95**2 / n
+    centre = (p + Z95**2 / (2 * n)) / denominator
+    half = Z95 * math.sqrt(p * (1 - p) / n + Z95**2 / (4 * n * n)) / denominator
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _box_exact(values: np.ndarray) -> BoxStats:
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return BoxStats(*(math.inf,) * 7, exact=True, resolution=0.0)
+    q1, median, q3 = np.percentile(finite, [25, 50, 75])
+    iqr = q3 - q1
+    low = float(finite[finite >= q1 - 1.5 * iqr].min())
+    high = float(finite[finite <= q3 + 1.5 * iqr].max())
+    return BoxStats(
+        float(finite.min()),
+        float(q1),
+        float(median),
+        float(q3),
+        float(values.max()),
+        low,
+        high,
+        True,
+        0.0,
+    )
+
+
+def _box_histogram(counts: np.ndarray, hi: float, maximum: float) -> BoxStats:
+    width = hi / counts.size
+    total = counts.sum()
+    cdf = np.cumsum(counts)
+
+    def quantile(p: float) -> float:
+        j = int(np.searchsorted(cdf, p * total, side="left"))
+        return (j + 0.5) * width
+
+    q1, median, q3 = quantile(0.25), quantile(0.5), quantile(0.75)
+    iqr = q3 - q1
+    occupied = np.flatnonzero(counts)
+    centres = (occupied + 0.5) * width
+    low_c = centres[centres >= q1 - 1.5 * iqr]
+    high_c = centres[centres <= q3 + 1.5 * iqr]
+    return BoxStats(
+        float(centres[0]),
+        q1,
+        median,
+        q3,
+        float(maximum),
+        float(low_c[0]) if low_c.size else q1,
+        float(high_c[-1]) if high_c.size else q3,
+        False,
+        width / 2,
+    )
+
+
+def run_setting(
+    pool: Pool,
+    per_zone: Mapping[int, int],
+    *,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+    exact: bool | None = None,
+    exact_limit: int = DEFAULT_EXACT_LIMIT,
+    design_errors: Sequence[str] = (),
+    values_out: list[np.ndarray] | None = None,
+) -> Setting:
+    """Score ``samples`` uniformly drawn combinations (or all of them) of one setting.
+
+    Parameters
+    ----------
+    pool
+        From :func:`build_pool`.
+    per_zone
+        Sections to choose per zone, for every zone of the pool.
+    samples, seed
+        Random combinations and the seed (results depend on the seed only).
+    exact
+        ``True``: enumerate every combination; ``None``: enumerate when there are at
+        most ``exact_limit``; ``False``: always sample.
+    values_out
+        When given (and at most 1,000,000 combinations are evaluated), receives the
+        normalised values ``[combination, quantity, mean/std]``; enumerated
+        combinations in the order of :func:`itertools.product` over each zone's
+        :func:`itertools.combinations` (:func:`combination_order`).
+
+    Raises
+    ------
+    InputError
+        A zone without a count, or more sections asked for than the zone has.
+    """
+    ks = []
+    for zone, size in zip(pool.zones, pool.sizes, strict=True):
+        k = per_zone.get(zone)
+        if k is None:
+            raise InputError(f"no number of sections given for zone {zone}")
+        if not 1 <= k <= size:
+            raise InputError(f"zone {zone} has {size} section(s); cannot choose {k}")
+        ks.append(int(k))
+    total_combinations = combinations_count(pool.sizes, ks)
+    if exact is None:
+        exact = total_combinations <= exact_limit
+    nq = len(pool.quantities)
+    starts = np.cumsum([0, *pool.sizes])
+    table_rows = [math.comb(n, k) for n, k in zip(pool.sizes, ks, strict=True)]
+    if sum(table_rows) * nq * 3 * 8 > TABLE_LIMIT_BYTES:
+        raise InputError(
+            f"the subset tables for {ks} of {list(pool.sizes)} sections would need more than "
+            f"{TABLE_LIMIT_BYTES // 2**20} MiB; choose fewer sections per zone"
+        )
+    tables = np.concatenate(
+        [_subset_table(pool.stats[starts[z] : starts[z + 1]], k) for z, k in enumerate(ks)]
+    )
+    offsets = np.cumsum([0, *table_rows[:-1]]).astype(np.int64)
+    counts = np.array(table_rows, dtype=np.int64)
+    evaluated = total_combinations if exact else int(samples)
+    if exact and evaluated > 2**62:
+        raise InputError(f"{evaluated} combinations are too many to enumerate")
+    block = max(65_536, -(-evaluated // MAX_BLOCKS))
+    n_blocks = -(-evaluated // block)
+    keep = evaluated <= EXACT_VALUES_LIMIT
+    validated = np.zeros(n_blocks, dtype=np.int64)
+    fails = np.zeros((n_blocks, nq, 3), dtype=np.int64)
+    maxima = np.zeros((n_blocks, nq, 2))
+    values = np.zeros((evaluated if keep else 1, nq, 2))
+    hi = np.ones((nq, 2))
+    hist = np.zeros((1, 1, 1, 1), dtype=np.int64)
+    if not keep:
+        # the histogram range from a pilot of the first block's combinations
+        pilot = min(evaluated, 65_536)
+        pilot_values = np.zeros((pilot, nq, 2))
+        _run_blocks(
+            tables,
+            offsets,
+            counts,
+            pool.shift,
+            pool.limits,
+            pool.ddof,
+            pool.min_values,
+            seed,
+            0,
+            pilot,
+            pilot,
+            exact,
+            True,
+            pilot_values,
+            hi,
+            hist,
+            np.zeros(1, np.int64),
+            np.zeros((1, nq, 3), np.int64),
+            np.zeros((1, nq, 2)),
+        )
+        finite = np.where(np.isfinite(pilot_values), pilot_values, 0.0)
+        hi = np.maximum(2.0, 1.5 * finite.max(axis=0))
+        hist = np.zeros((n_blocks, nq, 2, HISTOGRAM_BINS), dtype=np.int64)
+    _run_blocks(
+        tables,
+        offsets,
+        counts,
+        pool.shift,
+        pool.limits,
+        pool.ddof,
+        pool.min_values,
+        seed,
+        0,
+        evaluated,
+        block,
+        exact,
+        keep,
+        values,
+        hi,
+        hist,
+        validated,
+        fails,
+        maxima,
+    )
+    if values_out is not None and keep:
+        values_out.append(values)
+    n_valid = int(validated.sum())
+    share = n_valid / evaluated
+    ci = (share, share) if exact else wilson(n_valid, evaluated)
+    fail_totals = fails.sum(axis=0)
+    top = maxima.max(axis=0)
+    failures = {
+        q: {
+            "mean": float(fail_totals[i, 0] / evaluated),
+            "std": float(fail_totals[i, 1] / evaluated),
+            "too_few_values": float(fail_totals[i, 2] / evaluated),
+        }
+        for i, q in enumerate(pool.quantities)
+    }
+    box: dict[str, dict[str, BoxStats]] = {}
+    if keep:
+        for i, q in enumerate(pool.quantities):
+            box[q] = {name: _box_exact(values[:, i, k]) for k, name in enumerate(("mean", "std"))}
+    else:
+        totals = hist.sum(axis=0)
+        for i, q in enumerate(pool.quantities):
+            box[q] = {
+                name: _box_histogram(totals[i, k], float(hi[i, k]), float(top[i, k]))
+                for k, name in enumerate(("mean", "std"))
+            }
+    return Setting(
+        per_zone=dict(zip(pool.zones, ks, strict=True)),
+        combinations=total_combinations,
+        evaluated=evaluated,
+        exact=bool(exact),
+        seed=None if exact else seed,
+        share=share,
+        ci_low=ci[0],
+        ci_high=ci[1],
+        failures=failures,
+        box=box,
+        design_errors=tuple(design_errors),
+    )
+
+
+def selection_design(pool: Pool, profile: Profile, per_zone: Mapping[int, int]) -> list[str]:
+    """What the profile's design rules say of choosing ``per_zone`` sections per zone:
+    the reasons such a selection would be ``incomplete`` (empty when it is a valid
+    Method 2 design)."""
+    design = profile.design
+    problems = []
+    low = [z for z, k in per_zone.items() if k < design.min_sections_per_zone.value]
+    if low:
+        problems.append(
+            f"zone(s) {', '.join(map(str, low))} with fewer than "
+            f"{design.min_sections_per_zone.value} sections"
+        )
+    if len(set(per_zone.values())) > 1 and design.equal_sections_per_zone.value == "error":
+        problems.append("unequal sections per zone (the profile requires equal numbers)")
+    return problems
+
+
+def study(
+    table: pd.DataFrame,
+    profile: Profile,
+    settings: Sequence[Mapping[int, int]],
+    *,
+    name: str = "",
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+    exact: bool | None = None,
+    exact_limit: int = DEFAULT_EXACT_LIMIT,
+) -> Study:
+    """Run :func:`run_setting` for every setting on one case's characteristic values.
+
+    ``full_margin`` is 1 minus the largest normalised value of the full case (Method 2
+    on every section): negative when the full case fails.
+    """
+    from railval.method2 import score
+
+    pool = build_pool(table, profile)
+    full = score(table, profile)
+    largest = max(
+        (max(q.normalised_mean, q.normalised_std) for q in full.quantities), default=math.nan
+    )
+    results = tuple(
+        run_setting(
+            pool,
+            setting,
+            samples=samples,
+            seed=seed,
+            exact=exact,
+            exact_limit=exact_limit,
+            design_errors=selection_design(pool, profile, setting),
+        )
+        for setting in settings
+    )
+    return Study(
+        name=name,
+        quantities=pool.quantities,
+        symbols={q: profile.quantities[q].symbol for q in pool.quantities},
+        pool_sizes=dict(zip(pool.zones, pool.sizes, strict=True)),
+        full_margin=1.0 - largest,
+        settings=results,
+    )
+
+
+def balanced_setting(pool: Pool, k: int | None = None) -> dict[int, int]:
+    """``k`` sections in every zone; without ``k``: 3 (Method 2's minimum and the seeds'
+    basic setting) when every zone has at least 3, else the smallest zone's count."""
+    smallest = min(pool.sizes)
+    k = k if k is not None else (3 if smallest >= 3 else smallest)
+    return {z: min(k, n) for z, n in zip(pool.zones, pool.sizes, strict=True)}
