@@ -128,6 +128,13 @@ def test_run_writes_a_complete_run_folder(cases: dict[str, Path]) -> None:
         ):
             assert (run / name).is_file(), name
         assert len(list((run / "simulated").glob("*.parquet"))) == 12
+        # 3 sections per zone: the one balanced selection is the case itself, so the
+        # robustness share is 1 exactly when the verdict is "validated"
+        meta = json.loads((run / "run.json").read_text())
+        (robust,) = meta["robustness"]
+        assert robust["combinations"] == 1 and robust["exact"]
+        assert robust["share_validated"] == (1.0 if meta["verdict"] == "validated" else 0.0)
+        assert "robustness: 100.0 % of the 1 selections of 3 sections per zone" in result.output
         table = pd.read_csv(run / "characteristic_values.csv")
         assert set(table.columns) >= {
             "section",

@@ -4,12 +4,16 @@ combination by combination, and the seeds' figures."""
 from __future__ import annotations
 
 import itertools
+import json
+from pathlib import Path
 
 import numba
 import numpy as np
 import pandas as pd
 import pytest
+from typer.testing import CliRunner
 
+from railval.cli import app
 from railval.method2 import score
 from railval.profile import load_profile
 from railval.robustness import (
@@ -22,6 +26,7 @@ from railval.robustness import (
 )
 
 PROFILE = load_profile()
+runner = CliRunner()
 
 
 def pool_table(
@@ -90,7 +95,9 @@ def test_same_seed_same_result_with_one_and_two_threads() -> None:
     try:
         for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
             numba.set_num_threads(threads)
-            results.append(run_setting(pool, balanced_setting(pool), samples=300_000, seed=7, exact=False))
+            results.append(
+                run_setting(pool, balanced_setting(pool), samples=300_000, seed=7, exact=False)
+            )
     finally:
         numba.set_num_threads(previous)
     assert results[0] == results[1]
@@ -146,3 +153,67 @@ def test_quantities_are_scored_in_every_zone() -> None:
     qst = pool.quantities.index("q_qst")
     assert np.all(pool.stats[:, qst, 0] == 2)  # 2 signals in every section, zone 1 too
     assert list(itertools.chain(*pool.sections))[:3] == ["Z1S00", "Z1S01", "Z1S02"]
+
+
+# -- the command line -------------------------------------------------------------------
+
+
+def fake_run(tmp_path: Path, table: pd.DataFrame, name: str = "pool") -> Path:
+    """A run folder as railval run writes it, with only what the study reads."""
+    run = tmp_path / name / "runs" / "20260101T000000Z"
+    run.mkdir(parents=True)
+    table.to_parquet(run / "characteristic_values.parquet", index=False)
+    (run / "run.json").write_text(json.dumps({"case": name, "profile": PROFILE.id}))
+    return run
+
+
+def test_cli_prints_the_seeds_table_and_writes_json_and_plot(tmp_path: Path) -> None:
+    run = fake_run(tmp_path, pool_table({1: 5, 2: 5, 3: 5, 4: 5}, seed=3, spread=0.8))
+    out, plot = tmp_path / "study.json", tmp_path / "box.png"
+    result = runner.invoke(
+        app,
+        [
+            "robustness",
+            str(run),
+            "--per-zone",
+            "3,4",
+            "--zone",
+            "1=5",
+            "--samples",
+            "20000",
+            "--json",
+            str(out),
+            "--plot",
+            str(plot),
+        ],
+        env={"COLUMNS": "100"},
+    )
+    assert result.exit_code == 0, result.output
+    assert "Combinations for which the model is validated" in result.output
+    for label in ("\n 3 ", "\n 4 ", "1: 5, 2: 3, 3: 3, 4: 3"):
+        assert label in result.output
+    assert "10,000 combination(s), all enumerated" in result.output  # C(5,3)^4
+    (study_json,) = json.loads(out.read_text())
+    assert study_json["settings"][0]["combinations"] == 10_000
+    assert plot.stat().st_size > 10_000 and plot.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--zone", "9=3"], "zone 9 is not a zone of the case"),
+        (["--per-zone", "three"], "--per-zone: expected whole numbers"),
+        (["--per-zone", "6"], "zone 1 has 5 section(s); cannot choose 6"),
+    ],
+)
+def test_cli_bad_arguments_exit_2(tmp_path: Path, args: list[str], message: str) -> None:
+    run = fake_run(tmp_path, pool_table({1: 5, 2: 5, 3: 5, 4: 5}))
+    result = runner.invoke(app, ["robustness", str(run), *args])
+    assert result.exit_code == 2, result.output
+    assert message in result.output and "Traceback" not in result.output
+
+
+def test_cli_case_without_runs_exit_2(tmp_path: Path) -> None:
+    (tmp_path / "case.toml").write_text("")
+    result = runner.invoke(app, ["robustness", str(tmp_path)])
+    assert result.exit_code == 2 and "run 'railval run' on it first" in result.output

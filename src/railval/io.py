@@ -60,6 +60,22 @@ def atomic_file(path: str | Path, **open_kw: Any) -> Iterator[IO[str]]:
         raise
 
 
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` for a writer that wants a file name; renamed to
+    ``path`` only on success (see :func:`atomic_file`)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def write_csv_atomic(
     frame: pd.DataFrame, path: str | Path, units: Mapping[str, str] | None = None
 ) -> None:

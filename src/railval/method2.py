@@ -189,8 +189,7 @@ def _design_of_quantity(q: Quantity, rows: pd.DataFrame, profile: Profile) -> li
             Finding(
                 "error",
                 "duplicate_value",
-                f"{q.symbol}: section {r['section']}, signal {r['signal']} appears more than "
-                "once",
+                f"{q.symbol}: section {r['section']}, signal {r['signal']} appears more than once",
                 q.id,
                 int(r["zone"]),
             )

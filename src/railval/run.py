@@ -67,6 +67,7 @@ class RunResult:
     timings: dict[str, float] = field(default_factory=dict)
     folder: Path | None = None
     engine_used: str = ""
+    robustness: list[Any] = field(default_factory=list)  # railval.robustness.Setting
 
 
 def fmu_outputs(case: Case) -> list[str]:
@@ -235,6 +236,8 @@ def run_case(
     processed_at = time.perf_counter()
     result = score(table, case.profile)
     scored_at = time.perf_counter()
+    robust = verdict_robustness(table, case.profile)
+    robust_at = time.perf_counter()
     simulated = {
         sid: pd.DataFrame(r.outputs, index=pd.Index(r.time, name="time")) for sid, r in runs.items()
     }
@@ -250,11 +253,43 @@ def run_case(
             "simulation_s": simulated_at - began,
             "processing_s": processed_at - simulated_at,
             "scoring_s": scored_at - processed_at,
+            "robustness_s": robust_at - scored_at,
             "fmu_wall_s": sum(r.wall_s for r in runs.values()),
             "workers": float(workers),
         },
         engine_used=", ".join(sorted({r.engine for r in runs.values()})),
+        robustness=robust,
     )
+
+
+ROBUSTNESS_SAMPLES = 100_000  # sampled combinations behind a run's robustness line
+
+
+def verdict_robustness(table: pd.DataFrame, profile: Any) -> list[Any]:
+    """How robust the verdict is to the choice of sections: the share of balanced
+    selections that validate, 3 per zone (Method 2's minimum), and, when the zones have
+    unequal counts, also the smallest zone's count per zone; exact up to
+    ``ROBUSTNESS_SAMPLES`` combinations, else sampled (seed 0). Empty when the values
+    cannot be used (the verdict is then incomplete anyway)."""
+    from railval.errors import InputError
+    from railval.robustness import balanced_setting, build_pool, run_setting
+
+    try:
+        pool = build_pool(table, profile)
+    except InputError:
+        return []
+    smallest = min(pool.sizes, default=0)
+    if smallest == 0:
+        return []
+    settings = [balanced_setting(pool)]
+    if len(set(pool.sizes)) > 1 and smallest != next(iter(settings[0].values())):
+        settings.append(balanced_setting(pool, smallest))
+    return [
+        run_setting(
+            pool, setting, samples=ROBUSTNESS_SAMPLES, seed=0, exact_limit=ROBUSTNESS_SAMPLES
+        )
+        for setting in settings
+    ]
 
 
 def write_run_folder(result: RunResult) -> Path:
@@ -288,6 +323,18 @@ def write_run_folder(result: RunResult) -> Path:
             "profile_origin": list(case.profile.origin),
             "provisional_limits": list(result.method2.provisional_limits),
             "verdict": result.method2.verdict,
+            "robustness": [
+                {
+                    "per_zone": r.per_zone,
+                    "combinations": r.combinations,
+                    "evaluated": r.evaluated,
+                    "exact": r.exact,
+                    "seed": r.seed,
+                    "share_validated": r.share,
+                    "ci95": [r.ci_low, r.ci_high],
+                }
+                for r in result.robustness
+            ],
             "warnings": result.warnings,
             "timings_s": result.timings,
             "created_utc": stamp,

@@ -21,6 +21,7 @@ from railval.cli import case as case_commands
 from railval.cli import fmu as fmu_commands
 from railval.cli.common import CONTEXT, console
 from railval.cli.limits import limits
+from railval.cli.robustness import robustness
 
 app = typer.Typer(
     name="railval",
@@ -41,6 +42,7 @@ app.add_typer(case_commands.app, name="case")
 app.command("run")(case_commands.run)
 app.command("synth")(case_commands.synth)
 app.command("demo")(case_commands.demo)
+app.command("robustness")(robustness)
 
 
 def _version(value: bool) -> None:

@@ -191,6 +191,16 @@ def render(result) -> None:  # type: ignore[no-untyped-def]
         console.print(f"[{style}]{f.severity}[/]: {escape(f.message)}", highlight=False)
     for w in result.warnings:
         console.print(f"[yellow]standard compliance[/]: {escape(str(w))}", highlight=False)
+    for r in result.robustness:
+        how = "all" if r.exact else f"{r.evaluated:,} sampled"
+        interval = (
+            "" if r.exact else f", 95 % interval {100 * r.ci_low:.1f}-{100 * r.ci_high:.1f} %"
+        )
+        console.print(
+            f"robustness: {100 * r.share:.1f} % of the {r.combinations:,} selections of "
+            f"{escape(r.label)} sections per zone validate ({how}{interval})",
+            highlight=False,
+        )
     color = {"validated": "green", "not validated": "red", "incomplete": "yellow"}[m2.verdict]
     t = result.timings
     console.print(

@@ -1,0 +1,174 @@
+"""``railval robustness``: the seeds' section-selection study on archived runs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.markup import escape
+
+from railval.cli.common import ExitCode, compact_table, console, err_console, exit_on_error
+
+
+def _per_zone_list(text: str, what: str) -> list[int]:
+    from railval.errors import InputError
+
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError as exc:
+        raise InputError(
+            f"{what}: expected whole numbers separated by commas, got {text!r}"
+        ) from exc
+    if not values or min(values) < 1:
+        raise InputError(f"{what}: expected counts of at least 1, got {text!r}")
+    return values
+
+
+def _settings(zones: tuple[int, ...], per_zone: str, zone: list[str]) -> list[dict[int, int]]:
+    from railval.errors import InputError
+
+    ks = _per_zone_list(per_zone, "--per-zone")
+    settings = [dict.fromkeys(zones, k) for k in ks]
+    for item in zone:
+        key, sep, values = item.partition("=")
+        if not sep or not key.strip().isdigit():
+            raise InputError(f"--zone: expected Z=K[,K...] (e.g. 1=3,5,7), got {item!r}")
+        z = int(key)
+        if z not in zones:
+            raise InputError(f"--zone: zone {z} is not a zone of the case ({zones})")
+        for k in _per_zone_list(values, f"--zone {item}"):
+            setting = dict.fromkeys(zones, ks[0])
+            setting[z] = k
+            if setting not in settings:
+                settings.append(setting)
+    return settings
+
+
+def _percent(setting: Any) -> str:
+    share = 100 * setting.share
+    if setting.exact:
+        return f"{share:.2f}"
+    return f"{share:.2f} ({100 * setting.ci_low:.2f}-{100 * setting.ci_high:.2f})"
+
+
+def robustness(
+    runs: list[Path] = typer.Argument(
+        ..., help="Run folders, or case folders (their newest run is used)."
+    ),
+    per_zone: str = typer.Option(
+        "3", "--per-zone", "-k", help="Sections per zone, comma-separated (e.g. 3,5,7,9,13,17)."
+    ),
+    zone: list[str] = typer.Option(
+        [],
+        "--zone",
+        help="Z=K[,K...]: zone Z with K sections, the others with the first --per-zone "
+        "(e.g. 1=3,5,7 for the seeds' asymmetric study); repeatable.",
+    ),
+    samples: int = typer.Option(
+        250_000, "--samples", "-n", help="Random combinations per setting when sampling."
+    ),
+    seed: int = typer.Option(0, "--seed", help="Seed of the random combinations."),
+    exact: bool = typer.Option(False, "--exact", help="Enumerate every combination, however many."),
+    exact_limit: int = typer.Option(
+        2_000_000_000,
+        "--exact-limit",
+        help="Enumerate when there are at most this many combinations, else sample.",
+    ),
+    plot: Path | None = typer.Option(
+        None, "--plot", help="Draw box plots of the normalised values (PNG or SVG file)."
+    ),
+    json_out: Path | None = typer.Option(None, "--json", help="Write the results as JSON."),
+) -> None:
+    """How often does the Method 2 verdict hold over combinations of the sections?
+
+    Works on the archived characteristic values (nothing is simulated again): for each
+    setting, the share of combinations of k sections per zone that validate (exact or
+    sampled with a 95 % interval), which quantities fail and how, and the full case's
+    margin (1 - its largest normalised value). Exit 0, or 2 for bad input.
+
+    Example: railval robustness cases/coach-demo --per-zone 3,4 --zone 1=4
+    """
+    with exit_on_error():
+        from railval.robustness import study
+        from railval.runfolder import characteristic_values
+
+        studies = []
+        for path in runs:
+            name, table, profile = characteristic_values(path)
+            zones = tuple(sorted({int(z) for z in table["zone"]}))
+            studies.append(
+                study(
+                    table,
+                    profile,
+                    _settings(zones, per_zone, zone),
+                    name=name,
+                    samples=samples,
+                    seed=seed,
+                    exact=True if exact else None,
+                    exact_limit=exact_limit,
+                )
+            )
+        if json_out is not None:
+            from railval.io import write_text_atomic
+
+            text = json.dumps([s.to_dict() for s in studies], indent=2, ensure_ascii=False)
+            write_text_atomic(text + "\n", json_out)
+        if plot is not None:
+            from railval.robustness_plot import box_plots
+
+            box_plots(studies, plot)
+    _render(studies)
+    if json_out is not None:
+        console.print(f"results written to [bold]{escape(str(json_out))}[/]")
+    if plot is not None:
+        console.print(f"box plots written to [bold]{escape(str(plot))}[/]")
+    raise typer.Exit(ExitCode.OK)
+
+
+def _render(studies: list[Any]) -> None:
+    table = compact_table(
+        "Combinations for which the model is validated [%] (95 % interval when sampled)",
+    )
+    table.add_column("sections\nper zone")
+    for s in studies:
+        table.add_column(escape(s.name), justify="right")
+    labels = list(dict.fromkeys(setting.label for s in studies for setting in s.settings))
+    for label in labels:
+        cells = []
+        for s in studies:
+            match = [x for x in s.settings if x.label == label]
+            cells.append(_percent(match[0]) if match else "")
+        table.add_row(escape(label), *cells)
+    console.print(table)
+    for s in studies:
+        pool = ", ".join(f"zone {z}: {n}" for z, n in s.pool_sizes.items())
+        console.print(
+            f"[bold]{escape(s.name)}[/]: pool {escape(pool)}; full case margin "
+            f"{s.full_margin:+.2f} (1 - largest normalised value)",
+            highlight=False,
+        )
+        for setting in s.settings:
+            how = "all enumerated" if setting.exact else f"{setting.evaluated:,} sampled"
+            line = f"  {setting.label} per zone: {setting.combinations:,} combination(s), {how}"
+            causes = sorted(
+                (
+                    (share, s.symbols[q], kind)
+                    for q, kinds in setting.failures.items()
+                    for kind, share in kinds.items()
+                    if share > 0
+                ),
+                reverse=True,
+            )[:3]
+            if causes:
+                line += "; failing: " + ", ".join(
+                    f"{symbol} {kind} {100 * share:.1f} %" for share, symbol, kind in causes
+                )
+            console.print(escape(line), highlight=False)
+            for error in setting.design_errors:
+                err_console.print(
+                    f"  [yellow]note:[/] {escape(setting.label)}: the profile calls such a "
+                    f"selection incomplete: {escape(error)}",
+                    highlight=False,
+                )
