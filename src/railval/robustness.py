@@ -187,8 +187,10 @@ def _uniform_index(key, m):  # type: ignore[no-untyped-def]
 
 
 @njit(inline="always", cache=True)
-def _judge(acc, shift, limits, ddof, min_values, norm, fails):  # type: ignore[no-untyped-def]
-    """Normalised mean and std per quantity into ``norm``; True when all <= 1."""
+def _judge(acc, shift, inverse, ddof, min_values, norm, fails, collect):  # type: ignore[no-untyped-def]
+    """True when every quantity passes; failures counted per quantity and kind. With
+    ``collect``, the normalised mean and std per quantity go into ``norm``; without,
+    the std is compared squared (no square root)."""
     ok = True
     for q in range(acc.shape[0]):
         n = acc[q, 0]
@@ -200,15 +202,20 @@ def _judge(acc, shift, limits, ddof, min_values, norm, fails):  # type: ignore[n
             continue
         m = acc[q, 1] / n
         var = (acc[q, 2] - acc[q, 1] * m) / (n - ddof)
-        std = math.sqrt(var) if var > 0.0 else 0.0
-        nm = abs(m + shift[q]) / limits[q, 0]
-        ns = std / limits[q, 1]
-        norm[q, 0] = nm
-        norm[q, 1] = ns
+        if var < 0.0:
+            var = 0.0
+        nm = abs(m + shift[q]) * inverse[q, 0]
+        if collect:
+            ns = math.sqrt(var) * inverse[q, 1]
+            norm[q, 0] = nm
+            norm[q, 1] = ns
+            failed_std = ns > 1.0
+        else:
+            failed_std = var * inverse[q, 1] * inverse[q, 1] > 1.0
         if nm > 1.0:
             fails[q, 0] += 1
             ok = False
-        if ns > 1.0:
+        if failed_std:
             fails[q, 1] += 1
             ok = False
     return ok
@@ -248,6 +255,10 @@ def _run_blocks(  # type: ignore[no-untyped-def]
     nz = counts.size
     nq = shift.size
     nb = hist.shape[3] if hist.ndim == 4 else 1
+    scale = nb / hi  # histogram bins per unit of normalised value
+    inverse = 1.0 / limits
+    collect = keep or nb > 1
+    salt = np.uint64(seed) * np.uint64(0x100000001B3)
     for b in prange(n_blocks):
         acc = np.zeros((nq, 3))
         norm = np.zeros((nq, 2))
@@ -255,24 +266,23 @@ def _run_blocks(  # type: ignore[no-untyped-def]
         up = min(total, lo + block)
         for i in range(lo, up):
             c = first + i
-            acc[:] = 0.0
             rest = c
             for z in range(nz):
                 if exact:
                     row = rest % counts[z]
                     rest //= counts[z]
                 else:
-                    key = (np.uint64(seed) * np.uint64(0x100000001B3)) ^ (
-                        np.uint64(c) * np.uint64(nz) + np.uint64(z)
-                    )
+                    key = salt ^ (np.uint64(c) * np.uint64(nz) + np.uint64(z))
                     row = _uniform_index(key, counts[z])
-                r = offsets[z] + row
-                for q in range(nq):
-                    acc[q, 0] += tables[r, q, 0]
-                    acc[q, 1] += tables[r, q, 1]
-                    acc[q, 2] += tables[r, q, 2]
-            if _judge(acc, shift, limits, ddof, min_values, norm, fails[b]):
+                t = tables[offsets[z] + row]
+                if z == 0:
+                    acc[:, :] = t
+                else:
+                    acc += t
+            if _judge(acc, shift, inverse, ddof, min_values, norm, fails[b], collect):
                 validated[b] += 1
+            if not collect:
+                continue
             for q in range(nq):
                 for k in range(2):
                     v = norm[q, k]
@@ -281,7 +291,7 @@ def _run_blocks(  # type: ignore[no-untyped-def]
                     if keep:
                         values[i, q, k] = v
                     else:
-                        j = int(v / hi[q, k] * nb) if v < hi[q, k] else nb - 1
+                        j = int(v * scale[q, k]) if v < hi[q, k] else nb - 1
                         hist[b, q, k, j] += 1
 
 
@@ -346,7 +356,7 @@ class Setting:
         deviation, and with too few values. [-]
     box
         Per quantity and ``"mean"``/``"std"``: box-plot statistics of the normalised
-        values.
+        values (empty when not collected).
     design_errors
         What the profile's design rules say of such a selection (e.g. unequal sections
         per zone: the verdict would be ``incomplete``).
@@ -475,6 +485,7 @@ def run_setting(
     exact_limit: int = DEFAULT_EXACT_LIMIT,
     design_errors: Sequence[str] = (),
     values_out: list[np.ndarray] | None = None,
+    box: bool = True,
 ) -> Setting:
     """Score ``samples`` uniformly drawn combinations (or all of them) of one setting.
 
@@ -489,6 +500,9 @@ def run_setting(
     exact
         ``True``: enumerate every combination; ``None``: enumerate when there are at
         most ``exact_limit``; ``False``: always sample.
+    box
+        Collect the box-plot statistics (the normalised values' quartiles); without,
+        only the verdicts and failure counts (about twice as fast).
     values_out
         When given (and at most 1,000,000 combinations are evaluated), receives the
         normalised values ``[combination, quantity, mean/std]``; enumerated
@@ -529,14 +543,14 @@ def run_setting(
         raise InputError(f"{evaluated} combinations are too many to enumerate")
     block = max(65_536, -(-evaluated // MAX_BLOCKS))
     n_blocks = -(-evaluated // block)
-    keep = evaluated <= EXACT_VALUES_LIMIT
+    keep = box and evaluated <= EXACT_VALUES_LIMIT
     validated = np.zeros(n_blocks, dtype=np.int64)
     fails = np.zeros((n_blocks, nq, 3), dtype=np.int64)
     maxima = np.zeros((n_blocks, nq, 2))
     values = np.zeros((evaluated if keep else 1, nq, 2))
     hi = np.ones((nq, 2))
-    hist = np.zeros((1, 1, 1, 1), dtype=np.int64)
-    if not keep:
+    hist = np.zeros((1, 1, 1, 1), dtype=np.int64)  # no histograms
+    if box and not keep:
         # the histogram range from a pilot of the first block's combinations
         pilot = min(evaluated, 65_536)
         pilot_values = np.zeros((pilot, nq, 2))
@@ -600,14 +614,14 @@ def run_setting(
         }
         for i, q in enumerate(pool.quantities)
     }
-    box: dict[str, dict[str, BoxStats]] = {}
+    boxes: dict[str, dict[str, BoxStats]] = {}
     if keep:
         for i, q in enumerate(pool.quantities):
-            box[q] = {name: _box_exact(values[:, i, k]) for k, name in enumerate(("mean", "std"))}
-    else:
+            boxes[q] = {name: _box_exact(values[:, i, k]) for k, name in enumerate(("mean", "std"))}
+    elif box:
         totals = hist.sum(axis=0)
         for i, q in enumerate(pool.quantities):
-            box[q] = {
+            boxes[q] = {
                 name: _box_histogram(totals[i, k], float(hi[i, k]), float(top[i, k]))
                 for k, name in enumerate(("mean", "std"))
             }
@@ -621,7 +635,7 @@ def run_setting(
         ci_low=ci[0],
         ci_high=ci[1],
         failures=failures,
-        box=box,
+        box=boxes,
         design_errors=tuple(design_errors),
     )
 

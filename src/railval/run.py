@@ -286,7 +286,12 @@ def verdict_robustness(table: pd.DataFrame, profile: Any) -> list[Any]:
         settings.append(balanced_setting(pool, smallest))
     return [
         run_setting(
-            pool, setting, samples=ROBUSTNESS_SAMPLES, seed=0, exact_limit=ROBUSTNESS_SAMPLES
+            pool,
+            setting,
+            samples=ROBUSTNESS_SAMPLES,
+            seed=0,
+            exact_limit=ROBUSTNESS_SAMPLES,
+            box=False,
         )
         for setting in settings
     ]
