@@ -14,6 +14,7 @@ import pytest
 from typer.testing import CliRunner
 
 from railval.cli import app
+from railval.errors import InputError
 from railval.method2 import score
 from railval.profile import load_profile
 from railval.robustness import (
@@ -123,8 +124,6 @@ def test_many_zone_one_sections_hide_a_model_that_fails_in_curves() -> None:
 
 
 def test_too_many_sections_for_a_zone_is_an_input_error() -> None:
-    from railval.errors import InputError
-
     pool = build_pool(pool_table({1: 3, 2: 3, 3: 3, 4: 3}), PROFILE)
     with pytest.raises(InputError, match="zone 2 has 3 section"):
         run_setting(pool, {1: 3, 2: 4, 3: 3, 4: 3})
@@ -217,3 +216,17 @@ def test_cli_case_without_runs_exit_2(tmp_path: Path) -> None:
     (tmp_path / "case.toml").write_text("")
     result = runner.invoke(app, ["robustness", str(tmp_path)])
     assert result.exit_code == 2 and "run 'railval run' on it first" in result.output
+
+
+def test_direct_drawing_agrees_with_the_exact_share(monkeypatch: pytest.MonkeyPatch) -> None:
+    """When the per-zone subset tables would not fit, each combination's sections are
+    drawn directly: the same distribution (the exact share inside the 95 % interval)."""
+    import railval.robustness as robustness
+
+    pool = build_pool(pool_table({1: 6, 2: 6, 3: 6, 4: 6}, seed=5, spread=0.8), PROFILE)
+    exact = run_setting(pool, balanced_setting(pool), exact=True)
+    monkeypatch.setattr(robustness, "TABLE_LIMIT_BYTES", 0)
+    drawn = run_setting(pool, balanced_setting(pool), samples=200_000, seed=0)
+    assert not drawn.exact and drawn.ci_low <= exact.share <= drawn.ci_high
+    with pytest.raises(InputError, match="too many to enumerate"):
+        run_setting(pool, balanced_setting(pool), exact=True)

@@ -242,12 +242,16 @@ def _run_blocks(  # type: ignore[no-untyped-def]
     validated,
     fails,
     maxima,
+    picks,
 ):
     """Combinations ``first .. first + total - 1`` in blocks of ``block``.
 
     tables: concatenated per-zone subset tables [rows, Q, 3] (zone z at offsets[z], with
     counts[z] rows); a combination picks one row per zone: drawn (exact False) or the
-    mixed-radix digits of its index (exact True). Per block: validated count, per quantity
+    mixed-radix digits of its index (exact True). With ``picks`` (non-empty), tables are
+    the sections' own statistics instead (zone z at offsets[z], counts[z] sections) and
+    each combination draws picks[z] distinct sections per zone (a partial Fisher-Yates
+    shuffle): for subset tables too large to hold. Per block: validated count, per quantity
     failures (mean, std, too few values), maxima; values kept when ``keep``, else
     histograms over [0, hi).
     """
@@ -259,26 +263,43 @@ def _run_blocks(  # type: ignore[no-untyped-def]
     inverse = 1.0 / limits
     collect = keep or nb > 1
     salt = np.uint64(seed) * np.uint64(0x100000001B3)
+    direct = picks.size > 0
+    stride = np.uint64(nz * (picks.max() if direct else 1))
     for b in prange(n_blocks):
         acc = np.zeros((nq, 3))
         norm = np.zeros((nq, 2))
+        order = np.empty(counts.max(), dtype=np.int64)
         lo = b * block
         up = min(total, lo + block)
         for i in range(lo, up):
             c = first + i
             rest = c
-            for z in range(nz):
-                if exact:
-                    row = rest % counts[z]
-                    rest //= counts[z]
-                else:
-                    key = salt ^ (np.uint64(c) * np.uint64(nz) + np.uint64(z))
-                    row = _uniform_index(key, counts[z])
-                t = tables[offsets[z] + row]
-                if z == 0:
-                    acc[:, :] = t
-                else:
-                    acc += t
+            if direct:
+                acc[:, :] = 0.0
+                for z in range(nz):
+                    n = counts[z]
+                    for j in range(n):
+                        order[j] = j
+                    for j in range(picks[z]):
+                        key = salt ^ (np.uint64(c) * stride + np.uint64(z * picks.max() + j))
+                        r = j + _uniform_index(key, n - j)
+                        chosen = order[r]
+                        order[r] = order[j]
+                        order[j] = chosen
+                        acc += tables[offsets[z] + chosen]
+            else:
+                for z in range(nz):
+                    if exact:
+                        row = rest % counts[z]
+                        rest //= counts[z]
+                    else:
+                        key = salt ^ (np.uint64(c) * np.uint64(nz) + np.uint64(z))
+                        row = _uniform_index(key, counts[z])
+                    t = tables[offsets[z] + row]
+                    if z == 0:
+                        acc[:, :] = t
+                    else:
+                        acc += t
             if _judge(acc, shift, inverse, ddof, min_values, norm, fails[b], collect):
                 validated[b] += 1
             if not collect:
@@ -523,21 +544,29 @@ def run_setting(
             raise InputError(f"zone {zone} has {size} section(s); cannot choose {k}")
         ks.append(int(k))
     total_combinations = combinations_count(pool.sizes, ks)
-    if exact is None:
-        exact = total_combinations <= exact_limit
     nq = len(pool.quantities)
     starts = np.cumsum([0, *pool.sizes])
     table_rows = [math.comb(n, k) for n, k in zip(pool.sizes, ks, strict=True)]
-    if sum(table_rows) * nq * 3 * 8 > TABLE_LIMIT_BYTES:
-        raise InputError(
-            f"the subset tables for {ks} of {list(pool.sizes)} sections would need more than "
-            f"{TABLE_LIMIT_BYTES // 2**20} MiB; choose fewer sections per zone"
+    fits = sum(table_rows) * nq * 3 * 8 <= TABLE_LIMIT_BYTES
+    if exact is None:
+        exact = fits and total_combinations <= exact_limit
+    if fits:
+        tables = np.concatenate(
+            [_subset_table(pool.stats[starts[z] : starts[z + 1]], k) for z, k in enumerate(ks)]
         )
-    tables = np.concatenate(
-        [_subset_table(pool.stats[starts[z] : starts[z + 1]], k) for z, k in enumerate(ks)]
-    )
-    offsets = np.cumsum([0, *table_rows[:-1]]).astype(np.int64)
-    counts = np.array(table_rows, dtype=np.int64)
+        offsets = np.cumsum([0, *table_rows[:-1]]).astype(np.int64)
+        counts = np.array(table_rows, dtype=np.int64)
+        picks = np.zeros(0, dtype=np.int64)
+    elif exact:
+        raise InputError(
+            f"{total_combinations:,} combinations of {ks} of {list(pool.sizes)} sections are "
+            "too many to enumerate; sample them instead"
+        )
+    else:  # draw the sections of each combination directly
+        tables = pool.stats
+        offsets = starts[:-1].astype(np.int64)
+        counts = np.array(pool.sizes, dtype=np.int64)
+        picks = np.array(ks, dtype=np.int64)
     evaluated = total_combinations if exact else int(samples)
     if exact and evaluated > 2**62:
         raise InputError(f"{evaluated} combinations are too many to enumerate")
@@ -574,6 +603,7 @@ def run_setting(
             np.zeros(1, np.int64),
             np.zeros((1, nq, 3), np.int64),
             np.zeros((1, nq, 2)),
+            picks,
         )
         finite = np.where(np.isfinite(pilot_values), pilot_values, 0.0)
         hi = np.maximum(2.0, 1.5 * finite.max(axis=0))
@@ -598,6 +628,7 @@ def run_setting(
         validated,
         fails,
         maxima,
+        picks,
     )
     if values_out is not None and keep:
         values_out.append(values)
