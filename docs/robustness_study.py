@@ -1,0 +1,176 @@
+"""Rerun the seeds' section-selection study on railval's six seed-analogue recipes and
+write docs/robustness-study.md with its tables and box plots.
+
+Run:  uv run python docs/robustness_study.py [--workers N] [--samples N] [--force]
+
+For each recipe in cases/recipes (coach DE/CH and IT, empty and loaded wagon DE/CH and
+IT; 25 sections per zone, 18 in zone 2 for the IT pools as in the seeds): synthesise the
+virtual on-track test (SYNTHETIC measurements: the same FMU in a "truth"
+configuration), simulate the nominal model over every section, and run the study on the
+characteristic values: symmetric selections (3, 5, 7, 9, 13, 17 per zone) and
+asymmetric ones (zone 1 with 3 ... 15, the other zones 3), 250,000 random combinations
+per setting, seed 0. The synthesised cases are kept in build/robustness-study/ (reused
+unless --force).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from railval.case import load_case
+from railval.robustness import Study, study
+from railval.robustness_plot import box_plots
+from railval.run import prepare_fmu, run_case
+from railval.synth import synthesize_case
+
+ROOT = Path(__file__).resolve().parents[1]
+RECIPES = (
+    ("coach-de-ch", "1", "coach DE/CH"),
+    ("coach-it", "2", "coach IT"),
+    ("wagon-empty-de-ch", "3", "wagon empty DE/CH"),
+    ("wagon-empty-it", "4", "wagon empty IT"),
+    ("wagon-loaded-de-ch", "5", "wagon loaded DE/CH"),
+    ("wagon-loaded-it", "6", "wagon loaded IT"),
+)
+SYMMETRIC = (3, 5, 7, 9, 13, 17)
+ASYMMETRIC = (3, 5, 7, 9, 11, 13, 15)
+# the seed paper "Model validation - a random or a reliable result?", Tables 2 and 3
+# (per cent of 250,000 combinations validated; cases 1-6 as in RECIPES)
+SEED_TABLE_2 = {
+    3: (98.04, 25.74, 41.44, 0.00, 2.13, 0.00),
+    5: (99.84, 21.16, 36.83, 0.00, 0.00, 0.00),
+    7: (100.00, 16.55, 37.75, 0.00, 0.00, 0.00),
+    9: (100.00, 12.14, 36.77, 0.00, 0.00, 0.00),
+    13: (100.00, 4.69, 36.64, 0.00, 0.00, 0.00),
+    17: (100.00, 0.49, 36.44, 0.00, 0.00, 0.00),
+}
+SEED_TABLE_3 = {
+    3: (98.04, 25.74, 41.44, 0.00, 2.13, 0.00),
+    5: (99.73, 59.14, 40.14, 0.00, 3.62, 0.00),
+    7: (99.98, 86.66, 36.58, 0.00, 4.85, 0.00),
+    9: (100.00, 97.64, 31.59, 0.00, 5.85, 0.00),
+    11: (100.00, 99.72, 28.90, 0.01, 6.14, 0.00),
+    13: (100.00, 99.97, 24.53, 0.04, 5.54, 0.00),
+    15: (100.00, 100.00, 20.04, 0.14, 4.19, 0.00),
+}
+
+
+def pool_study(name: str, label: str, workers: int, samples: int, force: bool) -> Study:
+    folder = ROOT / "build" / "robustness-study" / name
+    if force or not (folder / "case.toml").is_file():
+        synthesize_case(ROOT / "cases" / "recipes" / f"{name}.toml", folder, force=True)
+    case = load_case(folder)
+    result = run_case(case, prepare_fmu(case), workers=workers)
+    settings = [dict.fromkeys((1, 2, 3, 4), k) for k in SYMMETRIC]
+    settings += [{1: k, 2: 3, 3: 3, 4: 3} for k in ASYMMETRIC if k != 3]
+    return study(result.characteristic, case.profile, settings, name=label, samples=samples, seed=0)
+
+
+def _cell(studies: list[Study], label: str) -> list[str]:
+    cells = []
+    for s in studies:
+        (setting,) = [x for x in s.settings if x.label == label]
+        cells.append(f"{100 * setting.share:.2f}")
+    return cells
+
+
+def write_document(studies: list[Study], seconds: float, samples: int) -> str:
+    names = [s.name for s in studies]
+    lines = [
+        "# The section-selection study on railval's own cases",
+        "",
+        "Written by `uv run python docs/robustness_study.py` (rerun it to reproduce every",
+        f"figure; this run took {seconds / 60:.1f} min on a 2-core machine). **The measurements",
+        "are synthetic**: each pool is a virtual on-track test of the same example FMU in a",
+        '"truth" configuration (the recipes in `cases/recipes/` say how the truth differs),',
+        "not DynoTRAIN data. Validation limits are railval's provisional ones except",
+        "z̈*_max (`railval limits`).",
+        "",
+        'The seeds\' study (paper "Model validation - a random or a reliable result?"): pools',
+        "of 25 sections per test zone (18 in zone 2 for the Italian pools), 250,000 random",
+        "combinations per setting, the share of combinations for which Method 2 validates",
+        f"the model. railval does the same with `railval robustness` ({samples:,} combinations",
+        "per setting, seed 0, 95 % intervals about ±0.2 percentage points).",
+        "",
+        "## Symmetric selection (the seeds' Table 2)",
+        "",
+        "| sections per zone | " + " | ".join(names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    for k in SYMMETRIC:
+        lines.append(f"| {k} (railval) | " + " | ".join(_cell(studies, str(k))) + " |")
+        lines.append(f"| {k} (seeds) | " + " | ".join(f"{v:.2f}" for v in SEED_TABLE_2[k]) + " |")
+    lines += [
+        "",
+        "## Asymmetric selection: zone 1 with k, zones 2-4 with 3 (the seeds' Table 3)",
+        "",
+        "Such selections break the seeds' own rule (equal numbers per zone); railval's",
+        "default profile calls them `incomplete`. The shares below are those of the numbers",
+        "alone, as in the seeds.",
+        "",
+        "| zone 1 | " + " | ".join(names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    for k in ASYMMETRIC:
+        label = "3" if k == 3 else f"1: {k}, 2: 3, 3: 3, 4: 3"
+        lines.append(f"| {k} (railval) | " + " | ".join(_cell(studies, label)) + " |")
+        lines.append(f"| {k} (seeds) | " + " | ".join(f"{v:.2f}" for v in SEED_TABLE_3[k]) + " |")
+    lines += ["", "## What fails", ""]
+    for s in studies:
+        setting = s.settings[0]
+        causes = sorted(
+            (
+                (share, s.symbols[q], kind)
+                for q, kinds in setting.failures.items()
+                for kind, share in kinds.items()
+                if share > 0
+            ),
+            reverse=True,
+        )[:3]
+        text = ", ".join(f"{sym} {kind} {100 * share:.1f} %" for share, sym, kind in causes)
+        lines.append(
+            f"- {s.name}: full-pool margin {s.full_margin:+.2f}; with 3 per zone failing "
+            f"{text or 'nothing'}."
+        )
+    lines += [
+        "",
+        "## Box plots (3 per zone), like the seeds' Figures 3 and 4",
+        "",
+        "![normalised mean and standard deviation per quantity](robustness-study.png)",
+        "",
+        "## Where railval's numbers differ from the seeds', and why",
+        "",
+        "The pools are synthetic: a truth that differs from the model in a few parameters",
+        "(friction, dampers, wear; see each recipe) instead of real vehicles on real track,",
+        "with railval's provisional limits and processing. The qualitative behaviour to look",
+        "for (a model with margin validates at any selection; a model with a systematic",
+        "error in curves fails more often the more curve sections are chosen, and is hidden",
+        "by many straight-track sections; a model that fails clearly stays failed) is",
+        "compared per row above; the numbers themselves are not expected to match.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--samples", type=int, default=250_000)
+    parser.add_argument("--force", action="store_true", help="synthesise the pools again")
+    args = parser.parse_args()
+    began = time.perf_counter()
+    studies = []
+    for name, _, label in RECIPES:
+        print(f"{label} ...", flush=True)
+        studies.append(pool_study(name, label, args.workers, args.samples, args.force))
+    seconds = time.perf_counter() - began
+    box_plots(studies, ROOT / "docs" / "robustness-study.png")
+    text = write_document(studies, seconds, args.samples)
+    (ROOT / "docs" / "robustness-study.md").write_text(text, encoding="utf-8")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
