@@ -151,7 +151,6 @@ class Design:
     min_sections_per_zone: Sourced
     min_signals_per_quantity: Sourced
     std_ddof: Sourced
-    max_zone_count_ratio: Sourced
     percentile_method: Sourced
     min_values_per_quantity: Sourced
     equal_sections_per_zone: Sourced
@@ -282,7 +281,6 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
             ("min_sections_per_zone", int),
             ("min_signals_per_quantity", int),
             ("std_ddof", int),
-            ("max_zone_count_ratio", (int, float)),
             ("percentile_method", str),
             ("min_values_per_quantity", int),
             ("equal_sections_per_zone", str),
