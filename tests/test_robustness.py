@@ -230,3 +230,14 @@ def test_direct_drawing_agrees_with_the_exact_share(monkeypatch: pytest.MonkeyPa
     assert not drawn.exact and drawn.ci_low <= exact.share <= drawn.ci_high
     with pytest.raises(InputError, match="too many to enumerate"):
         run_setting(pool, balanced_setting(pool), exact=True)
+
+
+def test_run_robustness_adds_the_balanced_selection_when_zones_differ() -> None:
+    from railval.run import verdict_robustness
+
+    table = pool_table({1: 6, 2: 4, 3: 4, 4: 4}, seed=2, spread=0.8)
+    three, four = verdict_robustness(table, PROFILE)
+    assert three.per_zone == {1: 3, 2: 3, 3: 3, 4: 3} and three.exact  # 20 * 4^3 = 1280
+    assert three.combinations == 20 * 4**3 and not three.box  # verdicts only
+    assert four.per_zone == {1: 4, 2: 4, 3: 4, 4: 4} and four.combinations == 15
+    assert verdict_robustness(table.assign(simulated=np.nan), PROFILE) == []
