@@ -120,15 +120,7 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
     lines += ["", "## What fails", ""]
     for s in studies:
         setting = s.settings[0]
-        causes = sorted(
-            (
-                (share, s.symbols[q], kind)
-                for q, kinds in setting.failures.items()
-                for kind, share in kinds.items()
-                if share > 0
-            ),
-            reverse=True,
-        )[:3]
+        causes = setting.causes(s.symbols)
         text = ", ".join(f"{sym} {kind} {100 * share:.1f} %" for share, sym, kind in causes)
         lines.append(
             f"- {s.name}: full-pool margin {s.full_margin:+.2f}; with 3 per zone failing "

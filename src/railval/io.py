@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import tempfile
 from collections.abc import Iterator, Mapping
@@ -95,3 +96,14 @@ def write_text_atomic(text: str, path: str | Path) -> None:
     """Write ``text`` atomically (see :func:`atomic_file`)."""
     with atomic_file(path, encoding="utf-8") as handle:
         handle.write(text)
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with non-finite floats as ``None`` and keys as strings, for JSON."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    return value

@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from railval.errors import InputError
-from railval.io import write_csv_atomic, write_text_atomic
+from railval.io import json_safe, write_csv_atomic, write_text_atomic
 from railval.profile import Profile, Quantity
 
 COLUMNS = ("section", "zone", "quantity", "signal", "simulated", "measured")
@@ -107,7 +107,7 @@ class Method2Result:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (non-finite numbers become ``None``)."""
-        return _json_safe(asdict(self))
+        return json_safe(asdict(self))
 
     def to_json(self, path: str | Path | None = None) -> str:
         """Serialise to JSON; write it to ``path`` (atomically) when given."""
@@ -130,16 +130,6 @@ class Method2Result:
     def to_csv(self, path: str | Path) -> None:
         """Write the per-quantity table as tidy CSV (atomically)."""
         write_csv_atomic(self.summary_frame().set_index("quantity"), path)
-
-
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    return value
 
 
 def _weaker(a: str, b: str) -> str:

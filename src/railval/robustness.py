@@ -35,6 +35,7 @@ import pandas as pd
 from numba import njit, prange
 
 from railval.errors import InputError
+from railval.io import json_safe
 from railval.method2 import COLUMNS
 from railval.profile import Profile
 
@@ -395,6 +396,18 @@ class Setting:
     box: dict[str, dict[str, BoxStats]]
     design_errors: tuple[str, ...] = ()
 
+    def causes(self, symbols: Mapping[str, str], n: int = 3) -> list[tuple[float, str, str]]:
+        """The ``n`` most frequent failures: (share, quantity symbol, mean/std/...)."""
+        return sorted(
+            (
+                (share, symbols[q], kind)
+                for q, kinds in self.failures.items()
+                for kind, share in kinds.items()
+                if share > 0
+            ),
+            reverse=True,
+        )[:n]
+
     @property
     def label(self) -> str:
         """``3`` for 3 per zone, ``1: 5, 2-4: 3`` style otherwise."""
@@ -417,18 +430,7 @@ class Study:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (counts as exact integers)."""
-        out = asdict(self)
-        return _finite(out)
-
-
-def _finite(value: Any) -> Any:
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    return value
+        return json_safe(asdict(self))
 
 
 def combinations_count(sizes: Sequence[int], per_zone: Sequence[int]) -> int:
@@ -579,57 +581,22 @@ def run_setting(
     values = np.zeros((evaluated if keep else 1, nq, 2))
     hi = np.ones((nq, 2))
     hist = np.zeros((1, 1, 1, 1), dtype=np.int64)  # no histograms
+
+    def kernel(total, block, keep, values, hi, hist, validated, fails, maxima):  # type: ignore[no-untyped-def]
+        _run_blocks(tables, offsets, counts, pool.shift, pool.limits, pool.ddof,
+                    pool.min_values, seed, 0, total, block, exact, keep, values, hi, hist,
+                    validated, fails, maxima, picks)  # fmt: skip
+
     if box and not keep:
         # the histogram range from a pilot of the first block's combinations
         pilot = min(evaluated, 65_536)
         pilot_values = np.zeros((pilot, nq, 2))
-        _run_blocks(
-            tables,
-            offsets,
-            counts,
-            pool.shift,
-            pool.limits,
-            pool.ddof,
-            pool.min_values,
-            seed,
-            0,
-            pilot,
-            pilot,
-            exact,
-            True,
-            pilot_values,
-            hi,
-            hist,
-            np.zeros(1, np.int64),
-            np.zeros((1, nq, 3), np.int64),
-            np.zeros((1, nq, 2)),
-            picks,
-        )
+        kernel(pilot, pilot, True, pilot_values, hi, hist, np.zeros(1, np.int64),
+               np.zeros((1, nq, 3), np.int64), np.zeros((1, nq, 2)))  # fmt: skip
         finite = np.where(np.isfinite(pilot_values), pilot_values, 0.0)
         hi = np.maximum(2.0, 1.5 * finite.max(axis=0))
         hist = np.zeros((n_blocks, nq, 2, HISTOGRAM_BINS), dtype=np.int64)
-    _run_blocks(
-        tables,
-        offsets,
-        counts,
-        pool.shift,
-        pool.limits,
-        pool.ddof,
-        pool.min_values,
-        seed,
-        0,
-        evaluated,
-        block,
-        exact,
-        keep,
-        values,
-        hi,
-        hist,
-        validated,
-        fails,
-        maxima,
-        picks,
-    )
+    kernel(evaluated, block, keep, values, hi, hist, validated, fails, maxima)
     if values_out is not None and keep:
         values_out.append(values)
     n_valid = int(validated.sum())

@@ -152,15 +152,7 @@ def _render(studies: list[Any]) -> None:
         for setting in s.settings:
             how = "all enumerated" if setting.exact else f"{setting.evaluated:,} sampled"
             line = f"  {setting.label} per zone: {setting.combinations:,} combination(s), {how}"
-            causes = sorted(
-                (
-                    (share, s.symbols[q], kind)
-                    for q, kinds in setting.failures.items()
-                    for kind, share in kinds.items()
-                    if share > 0
-                ),
-                reverse=True,
-            )[:3]
+            causes = setting.causes(s.symbols)
             if causes:
                 line += "; failing: " + ", ".join(
                     f"{symbol} {kind} {100 * share:.1f} %" for share, symbol, kind in causes
