@@ -122,9 +122,10 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
         setting = s.settings[0]
         causes = setting.causes(s.symbols)
         text = ", ".join(f"{sym} {kind} {100 * share:.1f} %" for share, sym, kind in causes)
+        left_out = f" (left out, a value not finite: {', '.join(s.excluded)})" if s.excluded else ""
         lines.append(
-            f"- {s.name}: full-pool margin {s.full_margin:+.2f}; with 3 per zone failing "
-            f"{text or 'nothing'}."
+            f"- {s.name}: pool {s.pool_sizes}{left_out}; full-pool margin "
+            f"{s.full_margin:+.2f}; with 3 per zone failing {text or 'nothing'}."
         )
     lines += [
         "",

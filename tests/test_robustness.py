@@ -241,3 +241,11 @@ def test_run_robustness_adds_the_balanced_selection_when_zones_differ() -> None:
     assert three.combinations == 20 * 4**3 and not three.box  # verdicts only
     assert four.per_zone == {1: 4, 2: 4, 3: 4, 4: 4} and four.combinations == 15
     assert verdict_robustness(table.assign(simulated=np.nan), PROFILE) == []
+
+
+def test_sections_with_non_finite_values_are_left_out_and_named() -> None:
+    table = pool_table({1: 4, 2: 4, 3: 4, 4: 4})
+    table.loc[(table["section"] == "Z2S01") & (table["quantity"] == "y_q_max"), "measured"] = np.inf
+    pool = build_pool(table, PROFILE)
+    assert pool.excluded == ("Z2S01",) and pool.sizes == (4, 3, 4, 4)
+    assert "Z2S01" not in pool.sections[1]

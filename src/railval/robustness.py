@@ -67,6 +67,8 @@ class Pool:
         Per quantity the pool's mean difference, subtracted before summing. [unit]
     limits
         ``[quantity, 2]``: validation limits of the mean and the standard deviation.
+    excluded
+        Sections left out because a value of theirs is missing or not finite.
     """
 
     quantities: tuple[str, ...]
@@ -77,6 +79,7 @@ class Pool:
     limits: np.ndarray
     ddof: int
     min_values: int
+    excluded: tuple[str, ...] = ()
 
     @property
     def sizes(self) -> tuple[int, ...]:
@@ -88,10 +91,12 @@ def build_pool(table: pd.DataFrame, profile: Profile) -> Pool:
     """Reduce a tidy characteristic-value table (as :func:`railval.method2.score` takes)
     to per-section sufficient statistics.
 
+    Sections with a missing or non-finite value are left out (:attr:`Pool.excluded`).
+
     Raises
     ------
     InputError
-        Missing columns, a section in two zones, non-finite values, unknown quantities.
+        Missing columns, a section in two zones, unknown quantities.
     """
     missing = [c for c in COLUMNS if c not in table.columns]
     if missing:
@@ -104,12 +109,11 @@ def build_pool(table: pd.DataFrame, profile: Profile) -> Pool:
     problems = []
     if rows["zone"].isna().any():
         problems.append("rows without a numeric zone")
-    bad = rows[~np.isfinite(rows["difference"].to_numpy(dtype=float))]
-    problems += [
-        f"section {r.section}, quantity {r.quantity}, signal {r.signal}: value missing or "
-        "not finite"
-        for r in bad.head(10).itertuples()
-    ]
+    # a section with a missing or non-finite value cannot enter any Method 2 comparison:
+    # left out of the pool, and named
+    bad = ~np.isfinite(rows["difference"].to_numpy(dtype=float))
+    excluded = tuple(sorted(set(rows.loc[bad, "section"].astype(str))))
+    rows = rows[~rows["section"].astype(str).isin(excluded)]
     unknown = sorted(set(rows["quantity"]) - set(profile.quantities))
     problems += [f"quantity '{q}' is not in profile {profile.id}" for q in unknown]
     zones_of = rows.groupby("section")["zone"].nunique()
@@ -164,6 +168,7 @@ def build_pool(table: pd.DataFrame, profile: Profile) -> Pool:
         limits=limits,
         ddof=int(profile.design.std_ddof.value),
         min_values=int(profile.design.min_values_per_quantity.value),
+        excluded=excluded,
     )
 
 
@@ -427,6 +432,7 @@ class Study:
     pool_sizes: dict[int, int]
     full_margin: float
     settings: tuple[Setting, ...] = field(default_factory=tuple)
+    excluded: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (counts as exact integers)."""
@@ -697,6 +703,7 @@ def study(
         pool_sizes=dict(zip(pool.zones, pool.sizes, strict=True)),
         full_margin=1.0 - largest,
         settings=results,
+        excluded=pool.excluded,
     )
 
 

@@ -149,6 +149,12 @@ def _render(studies: list[Any]) -> None:
             f"{s.full_margin:+.2f} (1 - largest normalised value)",
             highlight=False,
         )
+        if s.excluded:
+            err_console.print(
+                f"  [yellow]note:[/] left out (a value missing or not finite): "
+                f"{escape(', '.join(s.excluded))}",
+                highlight=False,
+            )
         for setting in s.settings:
             how = "all enumerated" if setting.exact else f"{setting.evaluated:,} sampled"
             line = f"  {setting.label} per zone: {setting.combinations:,} combination(s), {how}"
