@@ -9,8 +9,8 @@ virtual on-track test (SYNTHETIC measurements: the same FMU in a "truth"
 configuration), simulate the nominal model over every section, and run the study on the
 characteristic values: symmetric selections (3, 5, 7, 9, 13, 17 per zone) and
 asymmetric ones (zone 1 with 3 ... 15, the other zones 3), 250,000 random combinations
-per setting, seed 0. The synthesised cases are kept in build/robustness-study/ (reused
-unless --force).
+per setting, seed 0. The synthesised cases and their run folders are kept in
+build/robustness-study/ (reused unless --force).
 """
 
 from __future__ import annotations
@@ -20,9 +20,11 @@ import time
 from pathlib import Path
 
 from railval.case import load_case
+from railval.errors import InputError
 from railval.robustness import Study, study
 from railval.robustness_plot import box_plots
-from railval.run import prepare_fmu, run_case
+from railval.run import prepare_fmu, run_case, write_run_folder
+from railval.runfolder import characteristic_values, newest_run
 from railval.synth import synthesize_case
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,10 +64,46 @@ def pool_study(name: str, label: str, workers: int, samples: int, force: bool) -
     if force or not (folder / "case.toml").is_file():
         synthesize_case(ROOT / "cases" / "recipes" / f"{name}.toml", folder, force=True)
     case = load_case(folder)
-    result = run_case(case, prepare_fmu(case), workers=workers)
+    try:
+        if force:
+            raise InputError("rerun")
+        run = newest_run(folder)  # the pool's simulation, reused
+    except InputError:
+        run = write_run_folder(run_case(case, prepare_fmu(case), workers=workers))
+    _, table, profile = characteristic_values(run)
     settings = [dict.fromkeys((1, 2, 3, 4), k) for k in SYMMETRIC]
     settings += [{1: k, 2: 3, 3: 3, 4: 3} for k in ASYMMETRIC if k != 3]
-    return study(result.characteristic, case.profile, settings, name=label, samples=samples, seed=0)
+    return study(table, profile, settings, name=label, samples=samples, seed=0)
+
+
+def trend(shares: list[float]) -> str:
+    """rising / falling / flat, from the first to the last share [%]."""
+    change = shares[-1] - shares[0]
+    if abs(change) < 2.0:
+        return "flat"
+    return "rising" if change > 0 else "falling"
+
+
+def observations(studies: list[Study]) -> list[str]:
+    """Per case: the trend of railval's shares and of the seeds', and whether they agree."""
+    lines = [
+        "| case | symmetric (3 -> 17): railval | seeds | asymmetric (zone 1: 3 -> 15): "
+        "railval | seeds |",
+        "|---|---|---|---|---|",
+    ]
+    for index, s in enumerate(studies):
+        sym = [100 * x.share for x in s.settings[: len(SYMMETRIC)]]
+        asym = [sym[0]] + [100 * x.share for x in s.settings[len(SYMMETRIC) :]]
+        seed_sym = [SEED_TABLE_2[k][index] for k in SYMMETRIC]
+        seed_asym = [SEED_TABLE_3[k][index] for k in ASYMMETRIC]
+        cells = []
+        for ours, theirs in ((sym, seed_sym), (asym, seed_asym)):
+            mine, seeds = trend(ours), trend(theirs)
+            mark = "" if mine == seeds else " **(differs)**"
+            cells += [f"{ours[0]:.1f} -> {ours[-1]:.1f} %, {mine}{mark}",
+                      f"{theirs[0]:.1f} -> {theirs[-1]:.1f} %, {seeds}"]  # fmt: skip
+        lines.append(f"| {s.name} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _cell(studies: list[Study], label: str) -> list[str]:
@@ -117,6 +155,7 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
         label = "3" if k == 3 else f"1: {k}, 2: 3, 3: 3, 4: 3"
         lines.append(f"| {k} (railval) | " + " | ".join(_cell(studies, label)) + " |")
         lines.append(f"| {k} (seeds) | " + " | ".join(f"{v:.2f}" for v in SEED_TABLE_3[k]) + " |")
+    lines += ["", "## Trends against the seeds'", "", *observations(studies)]
     lines += ["", "## What fails", ""]
     for s in studies:
         setting = s.settings[0]
