@@ -120,7 +120,9 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
         "# The section-selection study on railval's own cases",
         "",
         "Written by `uv run python docs/robustness_study.py` (rerun it to reproduce every",
-        f"figure; this run took {seconds / 60:.1f} min on a 2-core machine). **The measurements",
+        "figure: synthesising and simulating the six pools of 100 sections takes about half",
+        "an hour on a 2-core machine, once, as they are kept in `build/robustness-study/`;",
+        f"the study itself took {seconds / 60:.1f} min in this run). **The measurements",
         "are synthetic**: each pool is a virtual on-track test of the same example FMU in a",
         '"truth" configuration (the recipes in `cases/recipes/` say how the truth differs),',
         "not DynoTRAIN data. Validation limits are railval's provisional ones except",
@@ -164,7 +166,7 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
         left_out = f" (left out, a value not finite: {', '.join(s.excluded)})" if s.excluded else ""
         lines.append(
             f"- {s.name}: pool {s.pool_sizes}{left_out}; full-pool margin "
-            f"{s.full_margin:+.2f}; with 3 per zone failing {text or 'nothing'}."
+            f"{s.full_margin:+.3g}; with 3 per zone failing {text or 'nothing'}."
         )
     lines += [
         "",
@@ -176,11 +178,31 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
         "",
         "The pools are synthetic: a truth that differs from the model in a few parameters",
         "(friction, dampers, wear; see each recipe) instead of real vehicles on real track,",
-        "with railval's provisional limits and processing. The qualitative behaviour to look",
-        "for (a model with margin validates at any selection; a model with a systematic",
-        "error in curves fails more often the more curve sections are chosen, and is hidden",
-        "by many straight-track sections; a model that fails clearly stays failed) is",
-        "compared per row above; the numbers themselves are not expected to match.",
+        "with railval's provisional limits and processing; the numbers are not expected to",
+        "match, the behaviour is. Two recipes were adjusted for this study (each says so):",
+        "the Italian coach's truth has partial flange lubrication (flange friction 0.22",
+        "instead of 0.15: with 0.15 only 0.4 % of 3-per-zone selections validated, against",
+        "the seeds' 25.74 %), and the loaded DE/CH wagon's wheel wear is x 1.2 instead of",
+        "x 1.3 (with 1.3, 0.01 % against the seeds' 2.13 %).",
+        "",
+        "- **Coach DE/CH and IT** behave as in the seeds: the close model validates at any",
+        "  selection; the Italian coach (lubricated truth, dry model) fails more often the",
+        "  more curve sections are chosen and is hidden by many straight-track sections:",
+        "  the seeds' central finding, and the reason for equal numbers per zone.",
+        "- **Empty wagon DE/CH** differs: railval 0 % at every selection where the seeds",
+        "  find about 40 %. At the zone-1 speed of 110 km/h railval's empty wagon runs",
+        "  beyond its critical speed (hunting from about 96 km/h with worn wheels), in the",
+        "  model and in the truth, and the lateral accelerations of two hunting simulations",
+        "  differ by several times their limits whatever the wear: trial pools of 5 sections",
+        "  per zone gave a carbody lateral max of 6.6, 6.8 and 3.5 times its limit for a",
+        '  truth wheel wear of x 1.3, 1.1 and 1.0. The seeds\' wagon "partly ran unstable";',
+        "  reproducing a model right at the edge of stability would need a truth tuned to",
+        "  that edge, which was not done. One of its synthetic sections (Z2S21) has a",
+        "  non-finite measured Y/Q (a wheel unloading in the hunting truth) and is left out;",
+        "  another has finite but enormous Y/Q values, hence that pool's meaningless margin.",
+        "- **The Italian wagons** and the **loaded DE/CH wagon** fail almost always, as in",
+        "  the seeds; railval's loaded DE/CH share at 3 per zone is printed above (seeds",
+        "  2.13 %).",
         "",
     ]
     return "\n".join(lines)
@@ -191,12 +213,19 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--samples", type=int, default=250_000)
     parser.add_argument("--force", action="store_true", help="synthesise the pools again")
+    parser.add_argument(
+        "--only",
+        action="append",
+        default=[],
+        help="synthesise and run again only this recipe (repeatable)",
+    )
     args = parser.parse_args()
     began = time.perf_counter()
     studies = []
     for name, _, label in RECIPES:
         print(f"{label} ...", flush=True)
-        studies.append(pool_study(name, label, args.workers, args.samples, args.force))
+        force = args.force or name in args.only
+        studies.append(pool_study(name, label, args.workers, args.samples, force))
     seconds = time.perf_counter() - began
     box_plots(studies, ROOT / "docs" / "robustness-study.png")
     text = write_document(studies, seconds, args.samples)

@@ -674,13 +674,14 @@ def study(
 ) -> Study:
     """Run :func:`run_setting` for every setting on one case's characteristic values.
 
-    ``full_margin`` is 1 minus the largest normalised value of the full case (Method 2
-    on every section): negative when the full case fails.
+    ``full_margin`` is 1 minus the largest normalised value of the full pool (Method 2 on
+    every section of the pool, i.e. without the sections left out): negative when it
+    fails.
     """
     from railval.method2 import score
 
     pool = build_pool(table, profile)
-    full = score(table, profile)
+    full = score(table[~table["section"].astype(str).isin(pool.excluded)], profile)
     largest = max(
         (max(q.normalised_mean, q.normalised_std) for q in full.quantities), default=math.nan
     )

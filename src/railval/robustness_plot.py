@@ -10,6 +10,8 @@ from pathlib import Path
 from railval.io import atomic_path
 from railval.robustness import Study
 
+CAP = 20.0  # largest normalised value shown: a far outlier would flatten every box
+
 
 def box_plots(studies: Sequence[Study], path: str | Path) -> Path:
     """Draw one row per case (its first setting), normalised mean and std side by side;
@@ -20,9 +22,7 @@ def box_plots(studies: Sequence[Study], path: str | Path) -> Path:
     import matplotlib.pyplot as plt
 
     path = Path(path)
-    fig, axes = plt.subplots(
-        len(studies), 2, figsize=(12, 3.6 * len(studies)), squeeze=False, sharey="row"
-    )
+    fig, axes = plt.subplots(len(studies), 2, figsize=(12, 3.6 * len(studies)), squeeze=False)
     for row, s in zip(axes, studies, strict=True):
         setting = s.settings[0]
         for ax, stat in zip(row, ("mean", "std"), strict=True):
@@ -42,9 +42,13 @@ def box_plots(studies: Sequence[Study], path: str | Path) -> Path:
                 )
             ax.bxp(stats, showfliers=False)
             ax.axhline(1.0, color="red", linewidth=1.2, label="validation limit")
+            top = max(setting.box[q][stat].whisker_high for q in s.quantities)
+            capped = top > CAP
+            ax.set_ylim(0.0, CAP if capped else max(1.2, 1.05 * top))
             ax.set_title(
                 f"{s.name}: normalised {stat}, {setting.label} per zone "
-                f"({100 * setting.share:.2f} % validated)",
+                f"({100 * setting.share:.2f} % validated)"
+                + (f"; axis cut at {CAP:g}" if capped else ""),
                 fontsize=9,
             )
             ax.tick_params(axis="x", labelrotation=60, labelsize=8)
