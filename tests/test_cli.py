@@ -272,3 +272,37 @@ def test_cli_starts_without_the_heavy_libraries() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     )
     assert result.stdout.strip() == "[]", result.stdout
+
+
+def test_unexpected_exception_is_an_internal_error_exit_4(
+    monkeypatch: pytest.MonkeyPatch, built_fmus: dict[str, Path]
+) -> None:
+    """A bug never looks like a verdict: one line, exit 4; the traceback only with -v."""
+    import railval.fmu
+
+    def broken(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(railval.fmu, "check_fmu", broken)
+    result = runner.invoke(app, ["fmu", "check", str(built_fmus["fmi2"])])
+    assert result.exit_code == 4, result.output
+    assert "internal error (please report): RuntimeError: boom" in result.output
+    assert "Traceback" not in result.output and "run with -v" in result.output
+    verbose = runner.invoke(app, ["-v", "fmu", "check", str(built_fmus["fmi2"])])
+    assert verbose.exit_code == 4 and "Traceback" in verbose.output
+
+
+def test_internal_error_outside_a_command_body_exits_4(built_fmus: dict[str, Path]) -> None:
+    """The console script's own edge: an exception while printing (after the command's
+    work) is exit 4 too."""
+    code = (
+        "import sys, railval.cli.fmu as f\n"
+        "def broken(*a, **k):\n    raise ValueError('while printing')\n"
+        "f.compact_table = broken\n"
+        f"sys.argv = ['railval', 'fmu', 'info', {str(built_fmus['fmi2'])!r}]\n"
+        "from railval.cli import main\nmain()\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert proc.returncode == 4, proc.stderr
+    assert "internal error (please report): ValueError: while printing" in proc.stderr
+    assert "Traceback" not in proc.stderr

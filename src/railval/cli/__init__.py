@@ -7,6 +7,7 @@ Exit codes (also in the README):
 1     not validated or incomplete, or problems found (``fmu check``)
 2     usage or input error (bad arguments, files, FMUs, names)
 3     simulation error (an FMU failed while running)
+4     internal error: an exception railval did not expect (please report)
 ====  ================================================================
 """
 
@@ -19,7 +20,7 @@ import typer
 from railval import __version__
 from railval.cli import case as case_commands
 from railval.cli import fmu as fmu_commands
-from railval.cli.common import CONTEXT, console
+from railval.cli.common import CONTEXT, VERBOSITY, ExitCode, console, internal_error
 from railval.cli.limits import limits
 from railval.cli.robustness import robustness
 
@@ -61,10 +62,17 @@ def root(
     ),
 ) -> None:
     """railval: EN 14363 Method 2 validation of vehicle FMUs."""
+    VERBOSITY["level"] = verbose
     level = logging.WARNING - 10 * min(verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
 
 
 def main() -> None:
-    """Console-script entry point."""
-    app()
+    """Console-script entry point: an exception railval did not expect, wherever it is
+    raised, ends with one line and exit code 4, never with a verdict's code (typer
+    handles its own exits and usage errors before that)."""
+    try:
+        app()
+    except Exception as exc:
+        internal_error(exc)
+        raise SystemExit(ExitCode.INTERNAL_ERROR) from None

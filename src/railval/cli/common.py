@@ -17,6 +17,7 @@ from railval.errors import InputError, SimulationError
 CONTEXT = {"help_option_names": ["-h", "--help"]}
 
 console = Console(soft_wrap=True)
+VERBOSITY = {"level": 0}  # -v count, set by the root callback
 err_console = Console(stderr=True, soft_wrap=True)
 
 
@@ -45,6 +46,7 @@ class ExitCode(IntEnum):
     FAILED = 1  # not validated, or problems found
     INPUT_ERROR = 2
     SIMULATION_ERROR = 3
+    INTERNAL_ERROR = 4  # a bug of railval's (or an exception it did not expect)
     INTERRUPTED = 130  # Ctrl-C (128 + SIGINT), as shells report it
 
 
@@ -64,3 +66,31 @@ def exit_on_error() -> Iterator[None]:
     except KeyboardInterrupt as exc:
         err_console.print("[bold yellow]interrupted[/]: partial results were discarded")
         raise typer.Exit(ExitCode.INTERRUPTED) from exc
+    except Exception as exc:
+        if _is_cli_exit(exc):
+            raise  # typer's own ways out (exit codes, usage errors)
+        internal_error(exc)
+        raise typer.Exit(ExitCode.INTERNAL_ERROR) from exc
+
+
+def _is_cli_exit(exc: BaseException) -> bool:
+    """typer's exit, abort and usage exceptions (typer vendors its click)."""
+    return isinstance(exc, typer.Exit | typer.Abort) or type(exc).__module__.startswith(
+        ("typer", "click")
+    )
+
+
+def internal_error(exc: BaseException) -> None:
+    """One line for an exception railval did not expect (never a verdict's exit code); the
+    traceback with ``-v``."""
+    import traceback
+
+    err_console.print(
+        f"[bold red]internal error[/] (please report): {type(exc).__name__}: ",
+        end="",
+    )
+    err_console.print(str(exc), highlight=False, markup=False)
+    if VERBOSITY["level"] > 0:
+        err_console.print("".join(traceback.format_exception(exc)), highlight=False, markup=False)
+    else:
+        err_console.print("run with -v for the traceback", style="dim")
