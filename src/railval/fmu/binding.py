@@ -260,38 +260,32 @@ def load_library(package: FmuPackage, interface: Interface) -> Any:
     return fmu
 
 
+def _callbacks(module: Any, prefix: str, logger: Callable[..., None] | None) -> Any:
+    """FMI 1.0 / 2.0 callback functions with ``logger`` (``None`` without one); FMPy's proxy
+    formats the variadic C logger's message."""
+    if logger is None:
+        return None
+    callbacks = getattr(module, f"{prefix}CallbackFunctions")()
+    callbacks.logger = getattr(module, f"{prefix}CallbackLoggerTYPE")(logger)
+    callbacks.allocateMemory = getattr(module, f"{prefix}CallbackAllocateMemoryTYPE")(module.calloc)
+    callbacks.freeMemory = getattr(module, f"{prefix}CallbackFreeMemoryTYPE")(module.free)
+    from fmpy.logging import addLoggerProxy
+
+    addLoggerProxy(byref(callbacks))
+    return callbacks
+
+
 def instantiate(fmu: Any, interface: Interface, logger: Callable[..., None] | None) -> None:
     """Create (or re-create) the instance of a loaded library ``fmu``; raises FMPy's error."""
     if isinstance(fmu, fmi1._FMU1):
-        callbacks = None
-        if logger is not None:
-            callbacks = fmi1.fmi1CallbackFunctions()
-            callbacks.logger = fmi1.fmi1CallbackLoggerTYPE(logger)
-            callbacks.allocateMemory = fmi1.fmi1CallbackAllocateMemoryTYPE(fmi1.calloc)
-            callbacks.freeMemory = fmi1.fmi1CallbackFreeMemoryTYPE(fmi1.free)
-            callbacks.stepFinished = None
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(byref(callbacks))
-        fmu.instantiate(functions=callbacks)
-        if not fmu.component:
-            raise RuntimeError("fmiInstantiate returned NULL")
-        return
-    if isinstance(fmu, fmi2._FMU2):
-        callbacks = None
-        if logger is not None:
-            callbacks = fmi2.fmi2CallbackFunctions()
-            callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(logger)
-            callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
-            callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
-            from fmpy.logging import addLoggerProxy  # formats the variadic FMI 2 logger
-
-            addLoggerProxy(byref(callbacks))
-        fmu.instantiate(callbacks=callbacks)
-        if fmu.component is None:  # FMPy's FMU2Model/Slave check returns None as a pointer
-            raise RuntimeError("fmi2Instantiate returned NULL")
+        fmu.instantiate(functions=_callbacks(fmi1, "fmi1", logger))  # stepFinished: NULL
+    elif isinstance(fmu, fmi2._FMU2):
+        fmu.instantiate(callbacks=_callbacks(fmi2, "fmi2", logger))
     else:
         fmu.instantiate(logMessage=logger)
+        return
+    if not fmu.component:  # FMPy's FMI 1/2 checks compare a pointer with None
+        raise RuntimeError("the FMU's instantiate function returned NULL")
 
 
 def free_instance(fmu: Any) -> None:
