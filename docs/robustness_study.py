@@ -114,6 +114,17 @@ def _cell(studies: list[Study], label: str) -> list[str]:
     return cells
 
 
+def _rows(
+    studies: list[Study], labels: dict[int, str], seeds: dict[int, tuple[float, ...]]
+) -> list[str]:
+    """Table rows, railval's share above the seeds' for every k."""
+    rows = []
+    for k, label in labels.items():
+        rows.append(f"| {k} (railval) | " + " | ".join(_cell(studies, label)) + " |")
+        rows.append(f"| {k} (seeds) | " + " | ".join(f"{v:.2f}" for v in seeds[k]) + " |")
+    return rows
+
+
 def write_document(studies: list[Study], seconds: float, samples: int) -> str:
     names = [s.name for s in studies]
     lines = [
@@ -139,9 +150,7 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
         "| sections per zone | " + " | ".join(names) + " |",
         "|---|" + "---|" * len(names),
     ]
-    for k in SYMMETRIC:
-        lines.append(f"| {k} (railval) | " + " | ".join(_cell(studies, str(k))) + " |")
-        lines.append(f"| {k} (seeds) | " + " | ".join(f"{v:.2f}" for v in SEED_TABLE_2[k]) + " |")
+    lines += _rows(studies, {k: str(k) for k in SYMMETRIC}, SEED_TABLE_2)
     lines += [
         "",
         "## Asymmetric selection: zone 1 with k, zones 2-4 with 3 (the seeds' Table 3)",
@@ -153,10 +162,8 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
         "| zone 1 | " + " | ".join(names) + " |",
         "|---|" + "---|" * len(names),
     ]
-    for k in ASYMMETRIC:
-        label = "3" if k == 3 else f"1: {k}, 2: 3, 3: 3, 4: 3"
-        lines.append(f"| {k} (railval) | " + " | ".join(_cell(studies, label)) + " |")
-        lines.append(f"| {k} (seeds) | " + " | ".join(f"{v:.2f}" for v in SEED_TABLE_3[k]) + " |")
+    labels = {k: "3" if k == 3 else f"1: {k}, 2: 3, 3: 3, 4: 3" for k in ASYMMETRIC}
+    lines += _rows(studies, labels, SEED_TABLE_3)
     lines += ["", "## Trends against the seeds'", "", *observations(studies)]
     lines += ["", "## What fails", ""]
     for s in studies:
