@@ -237,7 +237,6 @@ def _run_blocks(  # type: ignore[no-untyped-def]
     ddof,
     min_values,
     seed,
-    first,
     total,
     block,
     exact,
@@ -250,7 +249,7 @@ def _run_blocks(  # type: ignore[no-untyped-def]
     maxima,
     picks,
 ):
-    """Combinations ``first .. first + total - 1`` in blocks of ``block``.
+    """Combinations ``0 .. total - 1`` in blocks of ``block``.
 
     tables: concatenated per-zone subset tables [rows, Q, 3] (zone z at offsets[z], with
     counts[z] rows); a combination picks one row per zone: drawn (exact False) or the
@@ -278,7 +277,7 @@ def _run_blocks(  # type: ignore[no-untyped-def]
         lo = b * block
         up = min(total, lo + block)
         for i in range(lo, up):
-            c = first + i
+            c = i
             rest = c
             if direct:
                 acc[:, :] = 0.0
@@ -590,7 +589,7 @@ def run_setting(
 
     def kernel(total, block, keep, values, hi, hist, validated, fails, maxima):  # type: ignore[no-untyped-def]
         _run_blocks(tables, offsets, counts, pool.shift, pool.limits, pool.ddof,
-                    pool.min_values, seed, 0, total, block, exact, keep, values, hi, hist,
+                    pool.min_values, seed, total, block, exact, keep, values, hi, hist,
                     validated, fails, maxima, picks)  # fmt: skip
 
     if box and not keep:

@@ -511,10 +511,11 @@ class NativeEngine(FmpyEngine):
                 if flag < 0:
                     self._raise(buf, "the solver failed", "CVode")
                 t = float(tret[0])
-                for row in rows[:j]:
-                    if row >= 0:
+                done_rows = rows[:j][rows[:j] >= 0]
+                if done_rows.size:
+                    for row in done_rows if extra.names else ():
                         extra.record(int(row))
-                        recorded = int(row) + 1
+                    recorded = int(done_rows[-1]) + 1
                 if flag == nk.TERMINATE:
                     raise _Terminated("CompletedIntegratorStep", t, recorded)
                 time_event = next_event is not None and abs(t - next_event) <= eps
