@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import json
 import shutil
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -115,9 +116,12 @@ def test_lubricated_truth_fails_on_y_q(cases: dict[str, Path]) -> None:
 
 
 def test_run_writes_a_complete_run_folder(cases: dict[str, Path]) -> None:
+    extracted = set(Path(tempfile.gettempdir()).glob("railval-fmu-*"))
     with copy_of(cases["nominal"], "with-run-folder") as folder:
         result = runner.invoke(app, ["run", str(folder), "--workers", "2"], env={"COLUMNS": "200"})
         assert result.exit_code == 0, result.output
+        # the workers' extracted FMU folders are removed when the pool ends
+        assert set(Path(tempfile.gettempdir()).glob("railval-fmu-*")) == extracted
         (run,) = list((folder / "runs").iterdir())
         for name in (
             "method2.json",

@@ -14,6 +14,7 @@ import concurrent.futures
 import json
 import logging
 import multiprocessing
+import multiprocessing.util
 import os
 import shutil
 import time
@@ -85,6 +86,9 @@ def _init_worker(path: str, options: dict[str, Any]) -> None:
 
     try:
         fmu = Fmu(path, **options)
+        # a pool's workers end without Python's atexit, but run multiprocessing's
+        # finalizers: free the instance and remove the extracted FMU folder there
+        multiprocessing.util.Finalize(fmu, fmu.close, exitpriority=10)
         fmu.instantiate()
         _WORKER["fmu"] = fmu
     except Exception as exc:
