@@ -3,7 +3,7 @@
 Run:  uv run python benchmarks/bench_cli_startup.py [--runs N]
 
 Each measurement is a fresh interpreter (as a user's shell starts one). The baseline is
-the import of every heavy library a command may use (railval.run: numba kernels, pandas,
+the import of every heavy library a command may use (railval.pipeline: numba kernels, pandas,
 scipy, FMPy), which is what each call cost before the CLI imported them lazily inside the
 commands that need them. Prints seconds per call and the ratio.
 """
@@ -25,7 +25,11 @@ CALLS = {
     "railval --help": [sys.executable, "-m", "railval.cli", "--help"],
     "railval limits": [sys.executable, "-m", "railval.cli", "limits"],
 }
-BASELINE = [sys.executable, "-c", "import railval.cli, railval.run, railval.fmu, railval.synth"]
+BASELINE = [
+    sys.executable,
+    "-c",
+    "import railval.cli, railval.pipeline, railval.fmu, railval.synth",
+]
 
 
 def main() -> None:

@@ -17,7 +17,9 @@ from rich.markup import escape
 from rich.table import Table
 
 from railval.case import check_case, load_case
-from railval.run import prepare_fmu, run_case
+from railval.pipeline import run_case
+from railval.record import RunSettings
+from railval.simulation import prepare_fmu
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -26,7 +28,7 @@ def main() -> None:
     case = load_case(ROOT / "cases" / "coach-demo")
     fmu = prepare_fmu(case)
     began = time.perf_counter()
-    problems = check_case(case)
+    problems = check_case(case).problems
     check_s = time.perf_counter() - began
     assert not problems, problems
     table = Table(title=f"railval run cases/coach-demo ({len(case.sections)} sections)")
@@ -42,7 +44,7 @@ def main() -> None:
         table.add_column(escape(column), justify="right")
     timings = {}
     for workers in sorted({1, os.cpu_count() or 1}):
-        result = run_case(case, fmu, workers=workers)
+        result = run_case(case, fmu, RunSettings(workers=workers))
         t = result.timings
         timings[workers] = t
         table.add_row(

@@ -21,10 +21,12 @@ from pathlib import Path
 
 from railval.case import load_case
 from railval.errors import InputError
+from railval.pipeline import run_case
+from railval.record import RunSettings
 from railval.robustness import Study, study
 from railval.robustness_plot import box_plots
-from railval.run import prepare_fmu, run_case, write_run_folder
-from railval.runfolder import characteristic_values, newest_run
+from railval.runfolder import characteristic_values, newest_run, write_run_folder
+from railval.simulation import prepare_fmu
 from railval.synth import synthesize_case
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -69,7 +71,7 @@ def pool_study(name: str, label: str, workers: int, samples: int, force: bool) -
             raise InputError("rerun")
         run = newest_run(folder)  # the pool's simulation, reused
     except InputError:
-        run = write_run_folder(run_case(case, prepare_fmu(case), workers=workers))
+        run = write_run_folder(run_case(case, prepare_fmu(case), RunSettings(workers=workers)))
     _, table, profile = characteristic_values(run)
     settings = [dict.fromkeys((1, 2, 3, 4), k) for k in SYMMETRIC]
     settings += [{1: k, 2: 3, 3: 3, 4: 3} for k in ASYMMETRIC if k != 3]

@@ -16,7 +16,9 @@ from typer.testing import CliRunner
 
 from railval.case import check_case, load_case
 from railval.cli import app
-from railval.run import prepare_fmu, run_case
+from railval.pipeline import run_case
+from railval.record import RunSettings
+from railval.simulation import prepare_fmu
 from railval.synth import synthesize_case
 
 ROOT = Path(__file__).parents[1]
@@ -87,8 +89,8 @@ def test_synthetic_case_says_so(cases: dict[str, Path]) -> None:
 def test_nominal_truth_validates_with_small_normalised_values(cases: dict[str, Path]) -> None:
     case = load_case(cases["nominal"])
     fmu = prepare_fmu(case)
-    assert check_case(case) == []
-    result = run_case(case, fmu, workers=1)
+    assert check_case(case).problems == []
+    result = run_case(case, fmu, RunSettings(workers=1))
     assert result.method2.verdict == "validated"
     assert len(result.method2.quantities) == 12
     for s in result.method2.quantities:
@@ -109,7 +111,7 @@ def test_lubricated_truth_fails_on_y_q(cases: dict[str, Path]) -> None:
     for row in ("ΣY_max [kN]", "(Y/Q)_qst", "z̈*_rms [m/s2]"):
         assert row in result.output
     case = load_case(cases["lubricated"])
-    scores = run_case(case, prepare_fmu(case), workers=1).method2
+    scores = run_case(case, prepare_fmu(case), RunSettings(workers=1)).method2
     failing = {s.quantity for s in scores.quantities if not s.passed}
     assert failing & {"y_q_max", "y_q_qst"}
     assert failing <= {"y_q_max", "y_q_qst", "sum_y_qst", "sum_y_max", "q_qst", "q_max"}
@@ -168,7 +170,7 @@ def test_reset_reuse_from_case_toml_is_recorded_and_changes_nothing(
         assert not any("reset() is not used" in w for w in meta["warnings"])
         with_reset = pd.read_parquet(run / "characteristic_values.parquet")
     case = load_case(cases["nominal"])
-    fresh = run_case(case, prepare_fmu(case), workers=1).characteristic
+    fresh = run_case(case, prepare_fmu(case), RunSettings(workers=1)).characteristic
     pd.testing.assert_frame_equal(with_reset, fresh, check_exact=True)
 
 
@@ -284,10 +286,12 @@ def test_measured_mdf4_gives_the_same_values(cases: dict[str, Path]) -> None:
             text.replace("[simulation]", "[measured]\nmdf_raster_s = 0.01\n\n[simulation]")
         )
         case = load_case(folder)
-        assert check_case(case) == []
-        mdf_values = run_case(case, prepare_fmu(case), workers=1).characteristic
+        assert check_case(case).problems == []
+        mdf_values = run_case(case, prepare_fmu(case), RunSettings(workers=1)).characteristic
         reference = load_case(cases["nominal"])
-        ref_values = run_case(reference, prepare_fmu(reference), workers=1).characteristic
+        ref_values = run_case(
+            reference, prepare_fmu(reference), RunSettings(workers=1)
+        ).characteristic
         pd.testing.assert_frame_equal(mdf_values, ref_values, rtol=1e-9)
 
 
@@ -316,10 +320,12 @@ def test_csv_and_parquet_files_give_the_same_values(cases: dict[str, Path]) -> N
                 parquet.unlink()
         case = load_case(folder)
         assert case.track_file(case.sections[0]).suffix == ".csv"
-        assert check_case(case) == []
-        csv_values = run_case(case, prepare_fmu(case), workers=2).characteristic
+        assert check_case(case).problems == []
+        csv_values = run_case(case, prepare_fmu(case), RunSettings(workers=2)).characteristic
         reference = load_case(cases["nominal"])
-        ref_values = run_case(reference, prepare_fmu(reference), workers=2).characteristic
+        ref_values = run_case(
+            reference, prepare_fmu(reference), RunSettings(workers=2)
+        ).characteristic
         pd.testing.assert_frame_equal(csv_values, ref_values, rtol=1e-12)
 
 

@@ -10,17 +10,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from railval.characteristic import characteristic_value
 from railval.errors import InputError, StandardComplianceWarning
-from railval.processing import (
+from railval.profile import load_profile
+from railval.signals import (
     butterworth,
-    characteristic_value,
     percentile,
     rms,
     signed_max,
     sliding_mean,
     to_distance,
 )
-from railval.profile import load_profile
 
 FS = 500.0  # [Hz]
 MINUS_3_DB = 20 * math.log10(math.sqrt(0.5))  # -3.0103 dB

@@ -46,7 +46,7 @@ def test_only_the_vertical_carbody_max_limits_are_from_the_seeds() -> None:
     assert seeded == ["carbody_vertical_max"]
     q = p.quantities["carbody_vertical_max"]
     assert (q.limit_mean.value, q.limit_std.value) == (0.267, 0.400)
-    # the placeholders of DOMAIN.md §4
+    # the placeholders of docs/sources.md ([seed-slides] ratio)
     assert (
         p.quantities["sum_y_max"].limit_mean.value,
         p.quantities["sum_y_max"].limit_std.value,

@@ -233,7 +233,7 @@ def test_direct_drawing_agrees_with_the_exact_share(monkeypatch: pytest.MonkeyPa
 
 
 def test_run_robustness_adds_the_balanced_selection_when_zones_differ() -> None:
-    from railval.run import verdict_robustness
+    from railval.pipeline import verdict_robustness
 
     table = pool_table({1: 6, 2: 4, 3: 4, 4: 4}, seed=2, spread=0.8)
     three, four = verdict_robustness(table, PROFILE)

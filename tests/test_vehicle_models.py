@@ -108,7 +108,9 @@ def test_steady_curve_balances_uncompensated_acceleration(vehicle_fmus: Vehicles
     p = parameters(path)
     speed, s = curving(path, 600.0, 150.0, 130.0)
     a_q = uncompensated(speed, 600.0, 150.0)
-    assert a_q == pytest.approx(G * 130 / 1500, rel=0.02)  # DOMAIN.md §5: a_q ~ g I / 1500
+    assert a_q == pytest.approx(
+        G * 130 / 1500, rel=0.02
+    )  # docs/sources.md [derived]: a_q ~ g I / 1500
     total = -sum(s[f"SumY.ws{w}"] for w in range(1, 5))  # +y is left: the curve pushes right
     assert total == pytest.approx(total_mass(p) * a_q, rel=0.05)
     # load transfer Q0 (1 +- h a_q / (g l0)) with h the mass-weighted CoG height
@@ -128,7 +130,7 @@ def test_steady_curve_balances_uncompensated_acceleration(vehicle_fmus: Vehicles
 def test_free_yawing_wheelset_finds_the_pure_rolling_line(vehicle_fmus: Vehicles) -> None:
     """With the primary yaw restraint nearly removed (primary_kx 10 kN/m), at balanced cant
     and low speed, a wheelset curves radially on its pure-rolling line y0 = r0 l0 / (λ R)
-    (DOMAIN.md §6), outwards: the check of the rolling-radius and curvature creepages."""
+    ([textbook] in docs/sources.md), outwards: the check of the rolling-radius and curvature creepages."""
     path = vehicle_fmus[("RailCoach", "fmi2")]
     p = parameters(path)
     radius, speed = 2000.0, 10.0
@@ -193,7 +195,7 @@ def test_small_radius_curve_leading_outer_wheel_flanges(vehicle_fmus: Vehicles) 
     assert s["ws1.y"] < -p["flange_clearance"]  # shifted outwards (right) past the clearance
     y_q = -s["Y.ws1.right"] / s["Q.ws1.right"]
     assert 0.3 <= y_q <= 0.8
-    # a rigid bogie's leading angle of attack: roughly a/R to 2a/R (DOMAIN.md §6)
+    # a rigid bogie's leading angle of attack: roughly a/R to 2a/R ([textbook] in docs/sources.md)
     a_over_r = p["wheelbase_semi"] / 300.0
     assert a_over_r <= abs(s["ws1.yaw"]) <= 2 * a_over_r
 

@@ -44,7 +44,7 @@ def curve(
 ) -> tuple[float, dict[str, Callable[[np.ndarray], np.ndarray]]]:
     """Speed [m/s] for the cant deficiency and the channels of a left-hand curve with
     cant on a 1500 mm base, entered through a linear transition."""
-    speed = np.sqrt((deficiency_mm + cant_mm) * radius / 11.8) / 3.6  # DOMAIN.md §5
+    speed = np.sqrt((deficiency_mm + cant_mm) * radius / 11.8) / 3.6  # docs/sources.md [derived]
     cant = np.arcsin(cant_mm / 1500.0)
     return speed, {
         "curvature": ramp(1.0 / radius, 10.0, transition),

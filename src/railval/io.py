@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -43,6 +44,12 @@ def read_input_csv(path: str | Path) -> pd.DataFrame:
     return frame
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_file(path: str | Path, **open_kw: Any) -> Iterator[IO[str]]:
     """Open a temporary file beside ``path``; rename it to ``path`` only on success.
@@ -52,6 +59,7 @@ def atomic_file(path: str | Path, **open_kw: Any) -> Iterator[IO[str]]:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would outlive the rename
     try:
         with os.fdopen(fd, "w", **open_kw) as handle:
             yield handle
@@ -69,11 +77,46 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())
     try:
         yield Path(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_directory(target: str | Path, *, replace: bool = False) -> Iterator[Path]:
+    """A temporary folder beside ``target`` (same file system), renamed to ``target``
+    only when the block completes; removed on any error or interruption, so that no
+    half-written folder is ever left under ``target`` or beside it.
+
+    Parameters
+    ----------
+    target
+        The folder to create.
+    replace
+        Replace an existing ``target`` (after the new one is complete); otherwise an
+        existing ``target`` is an error.
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if target.exists() and not replace:
+        raise InputError("already exists", path=target)
+    partial = Path(tempfile.mkdtemp(prefix=f".partial-{target.name}-", dir=target.parent))
+    os.chmod(partial, 0o777 & ~_umask())  # mkdtemp's 0700 would outlive the rename
+    try:
+        yield partial
+        if target.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".old-{target.name}-", dir=target.parent))
+            os.replace(target, old / target.name)
+            os.replace(partial, target)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(partial, target)
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
         raise
 
 

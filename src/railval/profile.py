@@ -156,6 +156,34 @@ class Design:
     equal_sections_per_zone: Sourced
 
 
+RULE_IDS = ("sampling_rate", "section_length", "cant_deficiency")
+SEVERITIES = ("error", "warning")
+
+
+@dataclass(frozen=True)
+class Rule:
+    """A rule on the inputs, checked by ``railval case check`` and again where the data
+    are processed (the one definition both use: :mod:`railval.compliance`).
+
+    Attributes
+    ----------
+    id
+        ``sampling_rate``: signals sampled at >= ``value`` x the highest filter cut-off;
+        ``section_length``: sections >= ``value`` x their zone's minimum length;
+        ``cant_deficiency``: a cant deficiency stated in sections.csv within ``value``
+        mm of 11.8 V²/R - D.
+    value
+        The rule's number, with status and source.
+    severity
+        ``error``: the case is refused (exit 2); ``warning``: a
+        :class:`~railval.errors.StandardComplianceWarning` kept in the run's evidence.
+    """
+
+    id: str
+    value: Sourced
+    severity: str
+
+
 @dataclass(frozen=True)
 class Profile:
     """A complete validation profile."""
@@ -166,6 +194,7 @@ class Profile:
     design: Design
     zones: Mapping[int, Zone]
     quantities: Mapping[str, Quantity]
+    rules: Mapping[str, Rule]
 
     def all_values(self) -> dict[str, Sourced]:
         """Every sourced value by dotted name (``quantities.q_max.limits.mean``, ...)."""
@@ -176,6 +205,8 @@ class Profile:
         for qid, q in self.quantities.items():
             for key, value in q.sourced_values().items():
                 out[f"quantities.{qid}.{key}"] = value
+        for rid, rule in self.rules.items():
+            out[f"rules.{rid}"] = rule.value
         return out
 
     def provisional_values(self) -> list[str]:
@@ -269,8 +300,54 @@ def _req(value: Sourced | None) -> Sourced:
     return value
 
 
+_SOURCED = {"value", "status", "source"}
+_QUANTITY = {
+    "symbol": None,
+    "unit": None,
+    "signal_unit": None,
+    "signal": None,
+    "zones": _SOURCED,
+    "filter": {k: _SOURCED for k in ("type", "cutoff_hz", "order", "zero_phase")},
+    "sliding_mean": {k: _SOURCED for k in ("window_m", "step_m")},
+    "statistic": {k: _SOURCED for k in ("kind", "percentiles", "signed_max_rule")},
+    "limits": {k: _SOURCED for k in ("mean", "std")},
+}
+_LAYOUT: dict[str, Any] = {
+    "profile": {"id": None, "title": None, "version": None, "description": None},
+    "design": {k: _SOURCED for k in Design.__dataclass_fields__},
+    "zones": {
+        "*": {
+            "name": None,
+            "min_radius_m": _SOURCED,
+            "max_radius_m": _SOURCED,
+            "min_section_length_m": _SOURCED,
+        }
+    },
+    "quantities": {"*": _QUANTITY},
+    "rules": {k: _SOURCED | {"severity"} for k in RULE_IDS},
+}
+
+
+def _unknown_keys(tree: Any, layout: Any, where: str, problems: list[str]) -> None:
+    """Every key of ``tree`` that ``layout`` does not know, with close matches (so that a
+    misspelt key never silently leaves the default in place)."""
+    from railval.schema import unknown_key
+
+    if not isinstance(tree, Mapping) or layout is None:
+        return
+    known = list(layout)
+    for key, value in tree.items():
+        if "*" in known:
+            _unknown_keys(value, layout["*"], f"{where}{key}.", problems)
+        elif key not in known:
+            problems.append(unknown_key(str(key), where, known))
+        elif isinstance(layout, dict):
+            _unknown_keys(value, layout[key], f"{where}{key}.", problems)
+
+
 def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
     r = _Reader(tree)
+    _unknown_keys(tree, _LAYOUT, "", r.problems)
     head = tree.get("profile", {})
     design_node = tree.get("design", {})
     design_values = {
@@ -350,6 +427,20 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
             limit_mean=_req(parts["mean"]),
             limit_std=_req(parts["std"]),
         )
+    rules: dict[str, Rule] = {}
+    rule_nodes = tree.get("rules", {})
+    for rid in RULE_IDS:
+        value = r.sourced(rule_nodes, rid, "rules")
+        node = rule_nodes.get(rid, {}) if isinstance(rule_nodes, Mapping) else {}
+        severity = node.get("severity") if isinstance(node, Mapping) else None
+        if severity not in SEVERITIES:
+            r.problems.append(
+                f"rules.{rid}.severity: must be one of {SEVERITIES}, got {severity!r}"
+            )
+        if value is not None and isinstance(value.value, int | float) and not value.value >= 0:
+            r.problems.append(f"rules.{rid}: must not be negative, got {value.value}")
+        if value is not None and severity in SEVERITIES:
+            rules[rid] = Rule(rid, value, str(severity))
     if not quantities and not r.problems:
         r.problems.append("quantities: none defined")
     if r.problems:
@@ -363,6 +454,7 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
         design=Design(**{k: _req(v) for k, v in design_values.items()}),
         zones=dict(sorted(zones.items())),
         quantities=quantities,
+        rules=rules,
     )
 
 
@@ -385,18 +477,13 @@ def _check_quantity(
                 f"positive frequencies, got {values}"
             )
     order = parts["order"]
-    if (
-        order is not None
-        and isinstance(order.value, int)
-        and (
-            order.value < 1
-            or (parts["zero_phase"] is not None and parts["zero_phase"].value and order.value % 2)
-        )
-    ):
-        r.problems.append(
-            f"{where}.filter.order: {order.value} must be positive, and even "
-            "for zero-phase filters (half the order runs each way)"
-        )
+    if order is not None and isinstance(order.value, int) and ftype is not None:
+        from railval.signals import order_problem
+
+        zero_phase = parts["zero_phase"] is not None and parts["zero_phase"].value is True
+        problem = order_problem(str(ftype.value), order.value, zero_phase)
+        if problem is not None:
+            r.problems.append(f"{where}.filter.order: {problem}")
     if kind is not None:
         if kind.value not in STATISTIC_KINDS:
             r.problems.append(
@@ -437,11 +524,21 @@ def _read_toml(path: Path) -> dict[str, Any]:
         raise InputError(f"profile is not valid TOML: {exc}", path=path) from exc
 
 
+def shipped_profiles() -> list[str]:
+    """Names of the profiles shipped with railval."""
+    folder = resources.files("railval.profiles")
+    return sorted(
+        p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")
+    )
+
+
 def default_profile_tree(name: str = DEFAULT_PROFILE) -> dict[str, Any]:
     """The raw tree of a profile shipped with railval."""
     resource = resources.files("railval.profiles").joinpath(f"{name}.toml")
     if not resource.is_file():
-        raise InputError(f"no shipped profile '{name}'")
+        from railval.errors import unknown_name_message
+
+        raise InputError(unknown_name_message("shipped profile", name, shipped_profiles()))
     return tomllib.loads(resource.read_text(encoding="utf-8"))
 
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import shutil
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -23,7 +22,9 @@ from scipy import signal as sps
 
 from railval.case import Case, Section, load_case
 from railval.errors import InputError
-from railval.run import prepare_fmu, simulate_section
+from railval.io import atomic_directory
+from railval.schema import Key, read_table, unknown_key
+from railval.simulation import prepare_fmu, simulate_section
 from railval.track import LEVELS, design_geometry, synthesize
 
 TRACK_INPUTS = {
@@ -73,15 +74,102 @@ WHEELSETS = {
 }
 
 
+def _positive_counts(value: list[Any]) -> str | None:
+    if value and all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in value):
+        return None
+    return f"expected a list of positive whole numbers (sections per zone), got {value!r}"
+
+
+def _numbers(value: list[Any]) -> str | None:
+    ok = all(isinstance(x, int | float) and not isinstance(x, bool) for x in value)
+    return None if ok else f"expected a list of numbers, got {value!r}"
+
+
+def _ranges(value: list[Any]) -> str | None:
+    ok = all(
+        isinstance(pair, list) and len(pair) == 2 and not _numbers(pair) and pair[0] <= pair[1]
+        for pair in value
+    )
+    return None if ok else f"expected a list of [low, high] radius pairs in m, got {value!r}"
+
+
+PER_ZONE = ("radius_m", "cant_mm", "cant_deficiency_mm", "section_length_m")
+RECIPE_SCHEMA: dict[str, dict[str, Key]] = {
+    "recipe": {
+        "name": Key(str),
+        "description": Key(str, ""),
+        "vehicle": Key(str, choices=tuple(WHEELSETS)),
+        "fmu": Key(str),
+        "interface": Key(str, "ModelExchange", choices=("ModelExchange", "CoSimulation")),
+        "seed": Key(int, 0),
+        "sections_per_zone": Key(list, check=_positive_counts),
+        "radius_m": Key(list, check=_ranges),
+        "cant_mm": Key(list, check=_numbers),
+        "cant_deficiency_mm": Key(list, check=_numbers),
+        "speed_kmh_zone1": Key(float, positive=True),
+        "section_length_m": Key(list, check=_numbers),
+        "lead_in_m": Key(float, minimum=0.0),
+        "output_rate_hz": Key(float, positive=True),
+        "irregularity": Key(str, "low", choices=tuple(LEVELS)),
+    },
+    "sensor": {
+        "noise_fraction": Key(float, 0.0, minimum=0.0),
+        "offset_fraction": Key(float, 0.0),
+        "bandwidth_hz": Key(float, 0.0, minimum=0.0),
+    },
+    "model": {},  # free: FMU start values of the nominal model
+    "truth": {},  # free: what the "real" vehicle differs in
+    "scatter": {},  # free: relative uniform scatter per section
+}
+
+
 def read_recipe(path: str | Path) -> dict[str, Any]:
-    """The recipe TOML as a dictionary (InputError naming the file when unreadable)."""
+    """The recipe, typed and checked: every problem at once, each naming the key
+    (unknown keys included, with close matches).
+
+    Raises
+    ------
+    InputError
+        Unreadable file, not TOML, or any problem of the recipe.
+    """
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError as exc:
         raise InputError("recipe not found", path=path) from exc
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"recipe is not valid TOML: {exc}", path=path) from exc
+    problems: list[str] = []
+    for table in raw:
+        if table not in RECIPE_SCHEMA:
+            problems.append(unknown_key(table, "", list(RECIPE_SCHEMA)))
+    if "recipe" not in raw:
+        problems.append("[recipe] is missing")
+    recipe: dict[str, Any] = {}
+    for table, keys in RECIPE_SCHEMA.items():
+        node = raw.get(table, {})
+        if keys:
+            recipe[table] = read_table(node, keys, f"{table}.", problems)
+        elif not isinstance(node, dict):
+            problems.append(f"{table}: expected a table")
+        else:
+            for name, value in node.items():
+                if isinstance(value, bool) or not isinstance(value, int | float):
+                    problems.append(f"{table}.{name}: expected a number, got {value!r}")
+            recipe[table] = {k: v for k, v in node.items() if isinstance(v, int | float)}
+    r = recipe["recipe"]
+    zones = len(r["sections_per_zone"] or [])
+    for key in PER_ZONE:
+        if zones and r[key] is not None and len(r[key]) != zones:
+            problems.append(
+                f"recipe.{key}: {len(r[key])} value(s) for {zones} zones (sections_per_zone)"
+            )
+    for name, spread in recipe["scatter"].items():
+        if not 0 <= spread < 1:
+            problems.append(f"scatter.{name}: a relative spread in [0, 1), got {spread!r}")
+    if problems:
+        raise InputError("invalid recipe", path=path, problems=problems)
+    return recipe
 
 
 def _sections(recipe: dict[str, Any], rng: np.random.Generator) -> list[dict[str, Any]]:
@@ -200,28 +288,21 @@ def synthesize_case(
     recipe_path = Path(recipe_path).resolve()
     recipe_text = recipe_path.read_text(encoding="utf-8") if recipe_path.is_file() else ""
     recipe = read_recipe(recipe_path)
-    r = recipe.get("recipe", {})
+    r = recipe["recipe"]
     out = Path(out).resolve()
     if out.exists() and not force:
         raise InputError("already exists (use --force to replace it)", path=out)
-    if r.get("vehicle") not in WHEELSETS:
-        raise InputError(
-            f"recipe: unknown vehicle '{r.get('vehicle')}' (known: {', '.join(WHEELSETS)})",
-            path=recipe_path,
-        )
     fmu_source = (recipe_path.parent / r["fmu"]).resolve()
-    partial = out.with_name(f".partial-{out.name}")
-    shutil.rmtree(partial, ignore_errors=True)
-    (partial / "track").mkdir(parents=True)
-    (partial / "measured").mkdir()
-    try:
-        rng = np.random.default_rng(int(r.get("seed", 0)))
+    with atomic_directory(out, replace=True) as partial:
+        (partial / "track").mkdir()
+        (partial / "measured").mkdir()
+        rng = np.random.default_rng(int(r["seed"]))
         rows = _sections(recipe, rng)
         pd.DataFrame(rows).to_csv(partial / "sections.csv", index=False)
         lead_in = float(r["lead_in_m"])
         margin = max(WHEELSETS[r["vehicle"]].values()) + 5.0
         for row in rows:
-            _track(row, lead_in, margin, r.get("irregularity", "low"), rng).to_parquet(
+            _track(row, lead_in, margin, r["irregularity"], rng).to_parquet(
                 partial / "track" / f"{row['id']}.parquet", index=False
             )
         fmu_rel = os.path.relpath(fmu_source, out)
@@ -229,11 +310,6 @@ def synthesize_case(
         case = load_case(partial)
         case = dataclasses.replace(case, fmu_path=fmu_source)
         _measure(case, recipe, rng, progress)
-        shutil.rmtree(out, ignore_errors=True)
-        os.replace(partial, out)
-    except BaseException:
-        shutil.rmtree(partial, ignore_errors=True)
-        raise
     return load_case(out)
 
 

@@ -1,7 +1,7 @@
 """Track geometry: synthetic irregularities and the per-wheelset FMU inputs of a section.
 
 Irregularities follow the German (DB) one-sided spectra in spatial angular frequency
-Omega [rad/m] (DOMAIN.md §7, third-party: values quoted consistently in the literature,
+Omega [rad/m] ([db-spectra] in docs/sources.md: values quoted consistently in the literature,
 not checked against the original DB report). Synthesis is a sum of cosines with random
 phases, deterministic from a seed.
 """
@@ -45,7 +45,7 @@ class SpectrumSet:
     omega_r: float = 0.0206
     omega_s: float = 0.438
     status: str = "provisional"
-    source: str = "German (DB) track spectra as quoted in DOMAIN.md §7 (third-party)"
+    source: str = "[db-spectra] German (DB) track spectra (docs/sources.md)"
 
 
 GERMAN_LOW = SpectrumSet("low", a_alignment=2.119e-7, a_vertical=4.032e-7, a_gauge=5.32e-8)

@@ -29,11 +29,11 @@ app = typer.Typer(
     help=(
         "Validate rail vehicle dynamics models (FMUs) against on-track measurements "
         "with EN 14363:2016 Validation Method 2.\n\n"
-        "Example: railval fmu info vehicle.fmu"
+        "Example: railval demo"
     ),
     context_settings=CONTEXT,
     no_args_is_help=True,
-    rich_markup_mode="rich",
+    rich_markup_mode=None,
     pretty_exceptions_enable=False,
     add_completion=False,
 )

@@ -28,29 +28,15 @@ app = typer.Typer(
 ROOT = Path(__file__).resolve().parents[3]
 
 
-def _fmu_names(fmu_path: Path, interface: str | None) -> dict[str, set[str]]:
-    from railval.fmu import FmuPackage
-
-    with FmuPackage(fmu_path) as package:
-        d = package.description
-    settable = {v.name for v in d.variables if v.settable_before_run}
-    return {
-        "input": set(d.names("input")),
-        "output": {v.name for v in d.variables},
-        "parameter": settable,
-    }
-
-
 def _load_and_check(folder: Path):  # type: ignore[no-untyped-def]
-    from railval.case import CaseError, check_case, load_case
-    from railval.run import prepare_fmu
+    from railval.pipeline import load_and_check
 
-    case = load_case(folder)
-    fmu_path = prepare_fmu(case)
-    problems = check_case(case, _fmu_names(fmu_path, case.interface))
-    if problems:
-        raise CaseError(f"{len(problems)} problem(s)", path=folder, problems=problems)
-    return case, fmu_path
+    return load_and_check(folder)
+
+
+def _compliance(messages: list[str]) -> None:
+    for message in messages:
+        console.print(f"[yellow]standard compliance[/]: {escape(message)}", highlight=False)
 
 
 @app.command("check")
@@ -62,11 +48,12 @@ def check(folder: Path = typer.Argument(..., help="Case folder.")) -> None:
     Example: railval case check cases/coach-demo
     """
     with exit_on_error():
-        case, _ = _load_and_check(folder)
+        case, _, checked = _load_and_check(folder)
         from railval.case import design_table
         from railval.method2 import design_findings
 
         design = design_findings(design_table(case), case.profile)
+    _compliance(checked.warnings)
     for finding in design:
         label = "[red]incomplete:[/]" if finding.severity == "error" else "[yellow]warning:[/]"
         console.print(f"{label} {escape(finding.message)}", highlight=False)
@@ -96,7 +83,11 @@ def _progress() -> Progress:
 def run(
     folder: Path = typer.Argument(..., help="Case folder."),
     workers: int = typer.Option(
-        0, "--workers", "-w", help="Worker processes [default: all cores]."
+        0,
+        "--workers",
+        "-w",
+        help="Worker processes (0: one per core, at most one per section) [default: 0].",
+        show_default=False,
     ),
     no_save: bool = typer.Option(False, "--no-save", help="Do not write a run folder."),
 ) -> None:
@@ -107,18 +98,22 @@ def run(
     Example: railval run cases/coach-demo --workers 2
     """
     with exit_on_error():
-        from railval.run import run_case, write_run_folder
+        from railval.pipeline import run_case
+        from railval.record import RunSettings
+        from railval.runfolder import write_run_folder
 
-        case, fmu_path = _load_and_check(folder)
+        case, fmu_path, checked = _load_and_check(folder)
+        settings = RunSettings(workers=workers, save=not no_save)
         with _progress() as progress:
             task = progress.add_task("simulating sections", total=len(case.sections))
             result = run_case(
                 case,
                 fmu_path,
-                workers or None,
+                settings,
                 progress=lambda _s: progress.advance(task),
+                check=checked,
             )
-        if not no_save:
+        if settings.save:
             write_run_folder(result)
     render(result)
     raise typer.Exit(ExitCode.OK if result.method2.verdict == "validated" else ExitCode.FAILED)
@@ -218,14 +213,13 @@ def synth(
 ) -> None:
     """Write a synthetic case: virtual on-track test with a deliberately different truth.
 
-    Example: railval synth cases/recipes/coach-demo.toml --out cases/coach-demo
+    Example: railval synth cases/recipes/coach-demo.toml --out cases/coach-demo --force
     """
     with exit_on_error(), _progress() as progress:
         from railval.synth import read_recipe, synthesize_case
 
-        counts = read_recipe(recipe).get("recipe", {}).get("sections_per_zone", [])
-        total = sum(n for n in counts if isinstance(n, int)) if isinstance(counts, list) else 0
-        task = progress.add_task("measuring (virtual test)", total=total or None)
+        total = sum(read_recipe(recipe)["recipe"]["sections_per_zone"])
+        task = progress.add_task("measuring (virtual test)", total=total)
         case = synthesize_case(recipe, out, force=force, progress=lambda _s: progress.advance(task))
     console.print(
         f"wrote synthetic case [bold]{escape(str(out))}[/] ({len(case.sections)} sections)"
@@ -234,7 +228,11 @@ def synth(
 
 def demo(
     workers: int = typer.Option(
-        0, "--workers", "-w", help="Worker processes [default: all cores]."
+        0,
+        "--workers",
+        "-w",
+        help="Worker processes (0: one per core, at most one per section) [default: 0].",
+        show_default=False,
     ),
 ) -> None:
     """Build the example coach FMU if needed and run cases/coach-demo end to end.

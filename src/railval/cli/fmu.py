@@ -21,7 +21,7 @@ class Interface(enum.StrEnum):
 
 
 app = typer.Typer(
-    help="Build, describe and check FMUs.\n\nExample: railval fmu check vehicle.fmu",
+    help="Build, describe and check FMUs.\n\nExample: railval fmu check build/RailCoach.fmu",
     context_settings=CONTEXT,
     no_args_is_help=True,
 )
@@ -42,7 +42,7 @@ def build(
     The FMI headers come from the installed FMPy. Rebuilds only when the sources or
     the model description changed.
 
-    Example: railval fmu build fmus/RailCoach --out build/RailCoach.fmu
+    Example: railval fmu build fmus/RailCoach/fmi2 --out build/RailCoach.fmu
     """
     with exit_on_error():
         from railval.fmu import build_fmu
@@ -68,7 +68,7 @@ def _start_text(start: object) -> str:
 def info(fmu: Path = typer.Argument(..., help="A .fmu file or unpacked FMU folder.")) -> None:
     """Show an FMU's version, interfaces, identification and variables.
 
-    Example: railval fmu info vehicle.fmu
+    Example: railval fmu info build/RailCoach.fmu
     """
     with exit_on_error():
         from railval.fmu import FmuPackage
@@ -135,7 +135,7 @@ def check(
     Exit 0 when no problem is found (warnings do not count), 1 otherwise, 2 when the FMU
     does not exist.
 
-    Example: railval fmu check vehicle.fmu
+    Example: railval fmu check build/RailCoach.fmu
     """
     with exit_on_error():
         from railval.fmu import check_fmu
@@ -215,7 +215,7 @@ def simulate(
 ) -> None:
     """Run an FMU once and summarise (or save) its outputs.
 
-    Example: railval fmu simulate msd.fmu -t 5 -d 0.01 --set stiffness=100 --out result.csv
+    Example: railval fmu simulate build/RailCoach.fmu -t 2 -d 0.01 --set speed=30 --out result.csv
     """
     start_values = _parse_assignments(set_)
     with exit_on_error():

@@ -38,7 +38,7 @@ def limits(
     """Show the active validation profile: the 12 quantities, their processing, limits
     and the status (seed, provisional, user) of every value.
 
-    Example: railval limits --profile my-en14363.toml
+    Example: railval limits --sources
     """
     with exit_on_error():
         prof = load_profile(profile)

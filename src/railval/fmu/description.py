@@ -5,7 +5,7 @@ Everything outside :mod:`railval.fmu` sees these dataclasses, never FMPy's objec
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 Interface = Literal["ModelExchange", "CoSimulation"]
@@ -89,6 +89,8 @@ class FmuDescription:
         ``startTime``, ``stopTime``, ``tolerance`` and ``stepSize`` where declared. [s]
     has_sources
         The FMU carries C sources.
+    unit_definitions
+        Units the FMU defines: name -> (SI base unit exponents by name, factor).
     """
 
     fmi_version: str
@@ -102,6 +104,7 @@ class FmuDescription:
     variables: tuple[Variable, ...]
     default_experiment: dict[str, float]
     has_sources: bool
+    unit_definitions: dict[str, tuple[dict[str, int], float]] = field(default_factory=dict)
 
     def variable_map(self) -> dict[str, Variable]:
         """Variables by name."""
@@ -160,6 +163,12 @@ def describe(model_description: Any, *, has_sources: bool) -> FmuDescription:
             value = getattr(md.defaultExperiment, key, None)
             if value is not None:
                 experiment[key] = float(value)
+    units: dict[str, tuple[dict[str, int], float]] = {}
+    for unit in getattr(md, "unitDefinitions", None) or ():
+        base = unit.baseUnit
+        if unit.name and base is not None:
+            names = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+            units[unit.name] = ({n: int(getattr(base, n, 0)) for n in names}, float(base.factor))
     return FmuDescription(
         fmi_version=md.fmiVersion,
         model_name=md.modelName,
@@ -172,4 +181,5 @@ def describe(model_description: Any, *, has_sources: bool) -> FmuDescription:
         variables=variables,
         default_experiment=experiment,
         has_sources=has_sources,
+        unit_definitions=units,
     )

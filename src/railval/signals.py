@@ -1,9 +1,11 @@
 """EN 14363 signal processing: filters, distance axis, sliding means, statistics.
 
 Reference: EN 14363:2016 (railway applications, running characteristics), as far as
-railval could establish it: the chains follow DOMAIN.md §3 and every number comes from
-the profile (:mod:`railval.profile`), most of them provisional. Measured and simulated
-signals go through exactly the same functions.
+railval could establish it: the chains follow the practice described on the GENSYS
+course page on UIC 518 acceptance tests ([gensys-uic518] in docs/sources.md) and every
+number comes from the profile (:mod:`railval.profile`), most of them provisional.
+Measured and simulated signals go through exactly the same functions; the chain of one
+quantity is assembled in :mod:`railval.characteristic`.
 
 Pure functions on numpy arrays; no I/O.
 
@@ -17,18 +19,12 @@ is a Butterworth of the full order, -3 dB at the cut-off(s).
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal as sps
 
-from railval.errors import InputError, StandardComplianceWarning
-from railval.profile import Quantity
-from railval.units import factor
-
-# a filter needs its cut-off well inside the band the sampling rate can represent
-MIN_SAMPLES_PER_CUTOFF = 4.0  # fs >= 4 x highest cut-off (railval rule; provisional)
+from railval.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -48,6 +44,20 @@ class Butterworth:
         """Overall complex gain at ``frequency_hz`` [Hz] (real for zero-phase)."""
         _, h = sps.sosfreqz(self.sos, worN=np.asarray(frequency_hz, float), fs=sample_rate)
         return np.abs(h) ** 2 if self.zero_phase else h
+
+
+def order_problem(kind: str, order: int, zero_phase: bool) -> str | None:
+    """Why a Butterworth ``kind`` of overall ``order`` cannot be realised exactly, or
+    ``None``: a band-pass has an even order (twice its low-pass prototype's), and a
+    zero-phase filter runs half the order each way."""
+    step = (2 if kind == "bandpass" else 1) * (2 if zero_phase else 1)
+    if order >= step and order % step == 0:
+        return None
+    return (
+        f"order {order} cannot be realised for a {'zero-phase ' if zero_phase else ''}"
+        f"{kind}: it must be a positive multiple of {step} (band-pass orders are even; "
+        "zero-phase halves the order each way)"
+    )
 
 
 def _warp(f: float, fs: float) -> float:
@@ -83,8 +93,11 @@ def butterworth(
     Raises
     ------
     InputError
-        A cut-off at or above the Nyquist frequency.
+        A cut-off at or above the Nyquist frequency; an order that cannot be realised.
     """
+    problem = order_problem(kind, order, zero_phase)
+    if problem is not None:
+        raise InputError(problem)
     fs = float(sample_rate)
     edges = [float(f) for f in cutoff_hz]
     if max(edges) >= fs / 2:
@@ -196,95 +209,3 @@ def signed_max(low: float, high: float, rule: str) -> float:
     """
     value = high if abs(high) >= abs(low) else low
     return abs(value) if rule == "larger_magnitude_abs" else value
-
-
-def characteristic_value(
-    values: np.ndarray,
-    sample_rate: float,
-    speed_m_s: float,
-    quantity: Quantity,
-    *,
-    percentile_method: str = "linear",
-    min_section_length_m: float | None = None,
-    context: str = "",
-) -> float:
-    """Process one signal of one section through a quantity's chain.
-
-    Filter (on the time axis), convert to distance at constant speed, optional sliding
-    mean, then the statistic; finally converted from ``quantity.signal_unit`` to
-    ``quantity.unit`` (e.g. N to kN).
-
-    Parameters
-    ----------
-    values
-        Uniformly sampled signal over the section proper (lead-in removed).
-    sample_rate
-        Sampling rate. [Hz]
-    speed_m_s
-        Constant speed in the section. [m s⁻¹]
-    quantity
-        The profile's quantity.
-    percentile_method
-        numpy percentile method (profile ``design.percentile_method``).
-    min_section_length_m
-        The zone's minimum section length [m]; shorter sections give a warning.
-    context
-        Names the section and signal in warnings.
-
-    Returns
-    -------
-    float
-        The characteristic value, in ``quantity.unit``.
-
-    Warns
-    -----
-    StandardComplianceWarning
-        Sampling too coarse for the filter; section shorter than its zone requires.
-    """
-    y = np.asarray(values, dtype=float)
-    where = f"{context}: " if context else ""
-    scale = factor(quantity.signal_unit, quantity.unit)
-    f = quantity.filter
-    highest = max(f.cutoff_hz.value)
-    if sample_rate < MIN_SAMPLES_PER_CUTOFF * highest:
-        warnings.warn(
-            f"{where}{quantity.symbol}: sampling at {sample_rate:g} Hz is below "
-            f"{MIN_SAMPLES_PER_CUTOFF:g} x the {highest:g} Hz filter cut-off",
-            StandardComplianceWarning,
-            stacklevel=2,
-        )
-    length = speed_m_s * y.size / sample_rate  # each sample stands for 1/fs of running
-    if min_section_length_m is not None and length < min_section_length_m - 1e-9:
-        warnings.warn(
-            f"{where}section is {length:.1f} m long; its zone requires at least "
-            f"{min_section_length_m:g} m",
-            StandardComplianceWarning,
-            stacklevel=2,
-        )
-    filt = butterworth(
-        f.type.value, f.cutoff_hz.value, f.order.value, sample_rate, f.zero_phase.value
-    )
-    y = filt.apply(y)
-    if quantity.sliding_mean is not None:
-        t = np.arange(y.size) / sample_rate
-        _, y = sliding_mean(
-            to_distance(t, speed_m_s),
-            y,
-            quantity.sliding_mean.window_m.value,
-            quantity.sliding_mean.step_m.value,
-        )
-        if y.size == 0:
-            raise InputError(f"{where}section shorter than the sliding-mean window")
-    return scale * _statistic(y, quantity, percentile_method)
-
-
-def _statistic(y: np.ndarray, quantity: Quantity, percentile_method: str) -> float:
-    stat = quantity.statistic
-    if stat.kind.value == "rms":
-        return rms(y)
-    assert stat.percentiles is not None  # guaranteed by the profile loader
-    if stat.kind.value == "percentile":
-        return percentile(y, stat.percentiles.value[0], percentile_method)
-    assert stat.signed_max_rule is not None
-    low, high = (percentile(y, p, percentile_method) for p in stat.percentiles.value)
-    return signed_max(low, high, stat.signed_max_rule.value)

@@ -1,0 +1,287 @@
+"""Checking a case against its data files and its FMU, every problem at once.
+
+:func:`check_case` is what ``railval case check`` reports and what ``railval run``
+refuses on: the two can never disagree. Rules of the profile (sampling, section
+length, cant deficiency) are evaluated by :mod:`railval.compliance`, the same code the
+processing uses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+
+from railval import compliance
+from railval.case.model import Case, Section
+from railval.case.read import read_measured, read_track
+from railval.errors import InputError, unknown_name_message
+from railval.track import CHANNEL_UNITS
+from railval.units import describe_si, si_form
+
+if TYPE_CHECKING:
+    from railval.fmu import FmuDescription
+
+
+@dataclass
+class CaseCheck:
+    """What :func:`check_case` found: ``problems`` (the case cannot run) and
+    ``warnings`` (standard compliance warnings the run will keep as evidence)."""
+
+    problems: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    def add(self, finding: compliance.RuleFinding | None) -> None:
+        """File a rule finding by its severity."""
+        if finding is not None:
+            (self.problems if finding.severity == "error" else self.warnings).append(
+                finding.message
+            )
+
+
+def check_case(case: Case, fmu: FmuDescription | None = None) -> CaseCheck:
+    """Every problem of the case's data files and of its mapping to the FMU.
+
+    Parameters
+    ----------
+    case
+        The case read by :func:`railval.case.load_case`.
+    fmu
+        The FMU's description, to check names, interface and units against it.
+
+    Returns
+    -------
+    CaseCheck
+        Problems and warnings, each naming the file, section, column or variable.
+    """
+    result = CaseCheck()
+    profile = case.profile
+    for qid in case.quantities:
+        result.add(
+            compliance.sampling_rate(
+                profile,
+                profile.quantities[qid],
+                case.output_rate_hz,
+                "case.toml: simulation.output_rate_hz",
+            )
+        )
+    for section in case.sections:
+        zone = profile.zones.get(section.zone)
+        where = f"section {section.id}"
+        if zone is None:
+            result.problems.append(
+                f"{where}: zone {section.zone} is not a zone of profile {profile.id}"
+            )
+        elif not zone.contains(section.radius_m):
+            result.problems.append(
+                f"{where}: radius {section.radius_m:g} m is outside zone {section.zone} "
+                f"({zone.min_radius_m.value:g} .. {zone.max_radius_m.value:g} m)"
+            )
+        result.add(compliance.section_length(profile, zone, section.length_m, where))
+        result.add(
+            compliance.cant_deficiency(
+                profile, section.stated_cant_deficiency_mm, section.cant_deficiency_mm, where
+            )
+        )
+        result.problems.extend(_check_track(case, section))
+        _check_measured(case, section, result)
+    if fmu is not None:
+        result.problems.extend(_check_fmu(case, fmu))
+    return result
+
+
+def _check_fmu(case: Case, fmu: FmuDescription) -> list[str]:
+    problems: list[str] = []
+    variables = fmu.variable_map()
+    inputs = {v.name for v in fmu.variables if v.causality == "input"}
+    settable = {v.name for v in fmu.variables if v.settable_before_run}
+    if case.interface is not None and case.interface not in fmu.interfaces:
+        problems.append(
+            f"case.toml: fmu.interface: the FMU does not offer {case.interface} "
+            f"(it offers {', '.join(fmu.interfaces) or 'no interface'})"
+        )
+    for ws in case.wheelsets:
+        for channel, pattern in case.track_inputs.items():
+            name = pattern.format(ws=ws)
+            where = f"case.toml: track input {channel} of {ws}"
+            if name not in inputs:
+                problems.append(f"{where}: " + unknown_name_message("FMU input", name, inputs))
+                continue
+            problems.extend(
+                _unit_problem(where, name, CHANNEL_UNITS[channel], (variables[name],), fmu)
+            )
+    for spec in case.signals.values():
+        where = f"case.toml: signal {spec.id}"
+        missing = False
+        for name in filter(None, (spec.fmu_output, spec.fmu_divide_by)):
+            if name not in variables:
+                problems.append(f"{where}: " + unknown_name_message("FMU output", name, variables))
+                missing = True
+        if not missing:
+            parts = [variables[spec.fmu_output]]
+            if spec.fmu_divide_by:
+                parts.append(variables[spec.fmu_divide_by])
+            problems.extend(_unit_problem(where, spec.fmu_output, spec.fmu_unit, parts, fmu))
+    names = set(case.start_values) | {k for s in case.sections for k in s.start_values}
+    for name in sorted(names):
+        if name not in settable:
+            problems.append(
+                "case.toml/sections.csv: start value: "
+                + unknown_name_message("FMU parameter", name, settable)
+            )
+    if case.speed_parameter not in settable:
+        problems.append(
+            "case.toml: fmu.speed_parameter: "
+            + unknown_name_message("FMU parameter", case.speed_parameter, settable)
+            + " (the parameter that receives each section's speed in m/s)"
+        )
+    else:
+        problems.extend(
+            _unit_problem(
+                "case.toml: fmu.speed_parameter",
+                case.speed_parameter,
+                "m/s",
+                (variables[case.speed_parameter],),
+                fmu,
+            )
+        )
+    return problems
+
+
+def _unit_problem(
+    where: str, name: str, expected: str, parts: Any, fmu: FmuDescription
+) -> list[str]:
+    """The unit railval assumes (``expected``) against the unit the FMU declares for a
+    variable, or for the quotient of two (``fmu_divide_by``). Variables without a
+    declared unit are not compared (FMI makes the unit optional)."""
+    declared = [p.unit for p in parts]
+    if any(u is None or u == "" for u in declared):
+        return []
+    forms = [si_form(u, fmu.unit_definitions) for u in declared]
+    want = si_form(expected, {})
+    label = declared[0] if len(declared) == 1 else f"{declared[0]} / {declared[1]}"
+    if want is None or any(f is None for f in forms):
+        unknown = [u for u, f in zip(declared, forms, strict=True) if f is None]
+        return [
+            f"{where}: cannot compare units: the FMU declares '{label}' for {name}"
+            + (
+                f" ('{unknown[0]}' is neither defined by the FMU nor known to railval)"
+                if unknown
+                else ""
+            )
+            + f", railval expects '{expected}'"
+        ]
+    exps = np.array(forms[0][0])  # type: ignore[index]
+    scale = forms[0][1]  # type: ignore[index]
+    if len(forms) == 2:
+        exps = exps - np.array(forms[1][0])  # type: ignore[index]
+        scale = scale / forms[1][1]  # type: ignore[index]
+    if tuple(exps) == tuple(want[0]) and abs(scale / want[1] - 1) < 1e-12:
+        return []
+    return [
+        f"{where}: unit mismatch: case.toml says '{expected}' but the FMU declares "
+        f"'{label}' for {name} ({describe_si((tuple(int(e) for e in exps), scale))} against "
+        f"{describe_si(want)})"
+    ]
+
+
+def _check_track(case: Case, section: Section) -> list[str]:
+    path = case.track_file(section)
+    where = f"section {section.id}, {path.relative_to(case.root)}"
+    try:
+        track = read_track(case, section)
+    except InputError as exc:
+        return [f"{where}: {exc.message}"]
+    problems = []
+    missing = [c for c in case.track_inputs if c not in track.columns]
+    if missing:
+        problems.append(f"{where}: missing column(s) {', '.join(missing)}")
+    x = track.index.to_numpy(dtype=float)
+    if x.size < 2 or np.any(np.diff(x) <= 0) or not np.all(np.isfinite(x)):
+        problems.append(f"{where}: distance_m is not strictly increasing")
+    else:
+        gaps = np.diff(x)
+        if gaps.max() > 5 * np.median(gaps):
+            k = int(np.argmax(gaps))
+            problems.append(f"{where}: gap of {gaps[k]:g} m in distance_m at {x[k]:g} m")
+        need = (
+            section.start_m - case.lead_in_m - max(case.wheelsets.values(), default=0.0),
+            section.end_m,
+        )
+        if x[0] > need[0] + 1e-6 or x[-1] < need[1] - 1e-6:
+            problems.append(
+                f"{where}: covers {x[0]:g} .. {x[-1]:g} m but lead-in and section "
+                f"need {need[0]:g} .. {need[1]:g} m"
+            )
+    problems.extend(_non_finite(where, track, case.track_inputs, "m"))
+    return problems
+
+
+def _non_finite(where: str, frame: pd.DataFrame, columns: Any, unit: str) -> list[str]:
+    """Columns with missing or non-finite samples, each with the first position [unit]."""
+    problems = []
+    axis = frame.index.to_numpy(dtype=float)
+    for column in (c for c in columns if c in frame.columns):
+        values = pd.to_numeric(frame[column], errors="coerce").to_numpy(dtype=float)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            problems.append(
+                f"{where}: column {column} has {bad.size} missing or non-finite "
+                f"value(s), first at {axis[bad[0]]:g} {unit}"
+            )
+    return problems
+
+
+def _check_measured(case: Case, section: Section, result: CaseCheck) -> None:
+    path = case.measured_file(section)
+    where = f"section {section.id}, {path.relative_to(case.root)}"
+    try:
+        measured = read_measured(case, section)
+    except InputError as exc:
+        result.problems.append(f"{where}: {exc.message}")
+        return
+    columns = {
+        s.measured_column
+        for sid in {x for q in case.quantities.values() for x in q}
+        if (s := case.signals.get(sid)) is not None
+    }
+    missing = sorted(c for c in columns if c not in measured.columns)
+    if missing:
+        result.problems.append(f"{where}: missing column(s) {', '.join(missing)}")
+    t = measured.index.to_numpy(dtype=float)
+    if t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
+        result.problems.append(f"{where}: time_s is not strictly increasing")
+        return
+    dt = np.diff(t)
+    if dt.max() > 1.5 * np.median(dt):
+        k = int(np.argmax(dt))
+        result.problems.append(f"{where}: gap of {dt[k]:g} s in time_s at {t[k]:g} s")
+    rate = 1.0 / float(np.median(dt))
+    for qid in case.quantities:
+        finding = compliance.sampling_rate(case.profile, case.profile.quantities[qid], rate, where)
+        if finding is not None:
+            result.add(finding)
+            break
+    duration = section.duration_s
+    if t[0] > 1e-6 or t[-1] < duration - 1.5 / rate:
+        result.problems.append(
+            f"{where}: covers {t[0]:g} .. {t[-1]:g} s; the section takes "
+            f"{duration:.3f} s at {section.speed * 3.6:g} km/h"
+        )
+    result.problems.extend(_non_finite(where, measured, sorted(columns), "s"))
+
+
+def design_table(case: Case) -> pd.DataFrame:
+    """The comparison the case sets up, one row per section, quantity and signal
+    (``section``, ``zone``, ``quantity``, ``signal``), before anything is simulated:
+    what :func:`railval.method2.design_findings` checks."""
+    rows = [
+        (section.id, section.zone, qid, sid)
+        for section in case.sections
+        for qid, signal_ids in case.quantities.items()
+        if section.zone in case.profile.quantities[qid].zones.value
+        for sid in signal_ids
+    ]
+    return pd.DataFrame(rows, columns=["section", "zone", "quantity", "signal"])

@@ -1,0 +1,190 @@
+"""Characteristic values: one number per section, quantity and signal.
+
+EN 14363:2016 processing as railval applies it (``docs/processing.md``): a quantity's
+chain (filter on the time axis, distance at constant speed, optional sliding mean,
+statistic) from :mod:`railval.signals`, with the profile's rules evaluated by
+:mod:`railval.compliance`. Measured and simulated signals go through the same function.
+
+Pure: signals and measured frames in, a tidy table out; no file is read here.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+
+import numpy as np
+import pandas as pd
+
+from railval import compliance
+from railval.case import Case
+from railval.errors import InputError, StandardComplianceWarning
+from railval.profile import Profile, Quantity, Zone
+from railval.signals import butterworth, percentile, rms, signed_max, sliding_mean, to_distance
+from railval.simulation import SectionRun
+from railval.units import factor
+
+COLUMNS = ("section", "zone", "quantity", "signal", "unit", "simulated", "measured")
+
+
+def characteristic_value(
+    values: np.ndarray,
+    sample_rate: float,
+    speed_m_s: float,
+    quantity: Quantity,
+    *,
+    percentile_method: str = "linear",
+    profile: Profile | None = None,
+    zone: Zone | None = None,
+    context: str = "",
+) -> float:
+    """Process one signal of one section through a quantity's chain.
+
+    Filter (on the time axis), convert to distance at constant speed, optional sliding
+    mean, then the statistic; finally converted from ``quantity.signal_unit`` to
+    ``quantity.unit`` (e.g. N to kN).
+
+    Parameters
+    ----------
+    values
+        Uniformly sampled signal over the section proper (lead-in removed), in
+        ``quantity.signal_unit``.
+    sample_rate
+        Sampling rate. [Hz]
+    speed_m_s
+        Constant speed in the section. [m s⁻¹]
+    quantity
+        The profile's quantity.
+    percentile_method
+        numpy percentile method (profile ``design.percentile_method``).
+    profile, zone
+        With a profile, its rules ``sampling_rate`` and (with the section's zone)
+        ``section_length`` are applied to this signal.
+    context
+        Names the section and signal in warnings and errors.
+
+    Returns
+    -------
+    float
+        The characteristic value, in ``quantity.unit``.
+
+    Warns
+    -----
+    StandardComplianceWarning
+        A profile rule of severity ``warning`` does not hold.
+    """
+    y = np.asarray(values, dtype=float)
+    where = context or quantity.id
+    if profile is not None:
+        compliance.enforce(compliance.sampling_rate(profile, quantity, sample_rate, where))
+        length = speed_m_s * y.size / sample_rate  # each sample stands for 1/fs of running
+        compliance.enforce(compliance.section_length(profile, zone, round(length, 6), where))
+    scale = factor(quantity.signal_unit, quantity.unit)
+    f = quantity.filter
+    filt = butterworth(
+        f.type.value, f.cutoff_hz.value, f.order.value, sample_rate, f.zero_phase.value
+    )
+    y = filt.apply(y)
+    if quantity.sliding_mean is not None:
+        t = np.arange(y.size) / sample_rate
+        _, y = sliding_mean(
+            to_distance(t, speed_m_s),
+            y,
+            quantity.sliding_mean.window_m.value,
+            quantity.sliding_mean.step_m.value,
+        )
+        if y.size == 0:
+            raise InputError(f"{where}: section shorter than the sliding-mean window")
+    return scale * _statistic(y, quantity, percentile_method)
+
+
+def _statistic(y: np.ndarray, quantity: Quantity, percentile_method: str) -> float:
+    stat = quantity.statistic
+    if stat.kind.value == "rms":
+        return rms(y)
+    assert stat.percentiles is not None  # guaranteed by the profile loader
+    if stat.kind.value == "percentile":
+        return percentile(y, stat.percentiles.value[0], percentile_method)
+    assert stat.signed_max_rule is not None
+    low, high = (percentile(y, p, percentile_method) for p in stat.percentiles.value)
+    return signed_max(low, high, stat.signed_max_rule.value)
+
+
+def characteristic_table(
+    case: Case, runs: Mapping[str, SectionRun], measured: Mapping[str, pd.DataFrame]
+) -> tuple[pd.DataFrame, list[str]]:
+    """The tidy table of characteristic values (:data:`COLUMNS`), and the standard
+    compliance warnings raised (each once).
+
+    Parameters
+    ----------
+    case
+        The case (sections, signals, quantities, profile).
+    runs
+        Simulated outputs over each section proper, by section id (failed sections are
+        simply absent: they get no row).
+    measured
+        Measured frames indexed by ``time_s`` from the section start, by section id.
+    """
+    rows = []
+    profile = case.profile
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", StandardComplianceWarning)
+        for section in case.sections:
+            if section.id not in runs:
+                continue
+            run = runs[section.id]
+            frame = measured[section.id]
+            duration = section.duration_s
+            t_m = frame.index.to_numpy(dtype=float)
+            in_section = (t_m >= -1e-9) & (t_m <= duration + 1e-9)
+            rate_m = 1.0 / float(np.median(np.diff(t_m)))
+            sim_in_section = run.time <= duration + 1e-9  # the same window as measured
+            zone = profile.zones.get(section.zone)
+            # once per section, on the section as run (the sampled window)
+            compliance.enforce(
+                compliance.section_length(
+                    profile, zone, round(section.speed * duration, 6), f"section {section.id}"
+                )
+            )
+            for qid, signal_ids in case.quantities.items():
+                q = profile.quantities[qid]
+                if section.zone not in q.zones.value:
+                    continue
+                for sid in signal_ids:
+                    spec = case.signals[sid]
+                    sim = spec.simulated(run.outputs)[sim_in_section]
+                    sim = sim * factor(spec.fmu_unit, q.signal_unit)
+                    meas = frame[spec.measured_column].to_numpy(dtype=float)[in_section]
+                    meas = meas * factor(spec.measured_unit, q.signal_unit)
+                    common = dict(
+                        percentile_method=profile.design.percentile_method.value,
+                        profile=profile,
+                    )
+                    rows.append(
+                        {
+                            "section": section.id,
+                            "zone": section.zone,
+                            "quantity": qid,
+                            "signal": sid,
+                            "unit": q.unit,
+                            "simulated": characteristic_value(
+                                sim,
+                                case.output_rate_hz,
+                                section.speed,
+                                q,
+                                context=f"section {section.id}, simulated signals",
+                                **common,
+                            ),
+                            "measured": characteristic_value(
+                                meas,
+                                rate_m,
+                                section.speed,
+                                q,
+                                context=f"section {section.id}, measured signals",
+                                **common,
+                            ),
+                        }
+                    )
+    messages = list(dict.fromkeys(str(w.message) for w in caught))
+    return pd.DataFrame(rows, columns=list(COLUMNS)), messages

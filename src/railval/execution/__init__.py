@@ -1,0 +1,99 @@
+"""Executors: where the sections of a run are simulated.
+
+An :class:`Executor` takes the case, the FMU file and the sections, and yields one
+:class:`SectionOutcome` per section, as each finishes: ``ok`` with its
+:class:`~railval.simulation.SectionRun`, or failed with the reason. What to do with
+failures is the pipeline's decision (:mod:`railval.pipeline`), not the executor's.
+
+Backends: :class:`SerialExecutor` (this process, one FMU), :class:`LocalExecutor`
+(a local process pool, one FMU per worker; the default).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Generator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal, Protocol
+
+from railval.case import Case, Section
+from railval.simulation import SectionRun
+
+Failure = Literal["input", "simulation", "worker", "unexpected"]
+
+
+@dataclass(frozen=True)
+class SectionOutcome:
+    """What became of one section.
+
+    Attributes
+    ----------
+    section
+        Section id.
+    run
+        The simulated outputs, or ``None`` when the section failed.
+    failure
+        ``None`` when ok; else ``input`` (the case or FMU cannot be used as asked),
+        ``simulation`` (the FMU failed while running), ``worker`` (the worker process
+        died, e.g. the FMU crashed it) or ``unexpected`` (an exception railval did not
+        expect).
+    reason
+        Why it failed, in one message naming the section.
+    error
+        The exception, where one could be kept.
+    """
+
+    section: str
+    run: SectionRun | None = None
+    failure: Failure | None = None
+    reason: str = ""
+    error: BaseException | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True when the section was simulated."""
+        return self.run is not None
+
+
+Progress = Callable[[str], None]
+
+
+class Executor(Protocol):
+    """Runs sections and yields one outcome per section, in completion order."""
+
+    name: str
+
+    def run(
+        self, case: Case, fmu_path: Path, sections: Sequence[Section]
+    ) -> Generator[SectionOutcome, None, None]:
+        """Simulate ``sections`` of ``case`` with the FMU at ``fmu_path``."""
+        ...
+
+
+def failed(section: str, exc: BaseException) -> SectionOutcome:
+    """The outcome of a section whose simulation raised ``exc``."""
+    from railval.errors import InputError, SimulationError
+
+    failure: Failure
+    if isinstance(exc, SimulationError):
+        failure = "simulation"
+    elif isinstance(exc, InputError):
+        failure = "input"
+    else:
+        failure = "unexpected"
+    text = str(exc) if failure != "unexpected" else f"{type(exc).__name__}: {exc}"
+    return SectionOutcome(section, failure=failure, reason=text, error=exc)
+
+
+def make_executor(workers: int, sections: int) -> Executor:
+    """The default executor for ``workers`` processes (0: all cores) and ``sections``."""
+    import os
+
+    from railval.execution.local import LocalExecutor
+    from railval.execution.serial import SerialExecutor
+
+    count = max(1, min(workers or os.cpu_count() or 1, sections))
+    return SerialExecutor() if count == 1 else LocalExecutor(count)
+
+
+__all__ = ["Executor", "Failure", "Progress", "SectionOutcome", "failed", "make_executor"]

@@ -1,0 +1,205 @@
+"""The pipeline of ``railval run``: check -> execute -> characteristic values -> score.
+
+1. :func:`load_and_check`: the case converted once (:mod:`railval.case`), the FMU
+   prepared (:mod:`railval.simulation`), every problem of data and mapping collected;
+2. execute: each section through the FMU on an executor (:mod:`railval.execution`),
+   one outcome per section;
+3. characteristic values of simulated and measured signals, the same EN 14363 chain
+   (:mod:`railval.characteristic`);
+4. Method 2 (:mod:`railval.method2`) and the verdict's robustness to the choice of
+   sections (:mod:`railval.robustness`);
+5. the :class:`RunResult`; :mod:`railval.runfolder` archives it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from railval.case import Case, CaseCheck, CaseError, check_case, load_case, read_measured
+from railval.characteristic import characteristic_table
+from railval.errors import InputError, SimulationError
+from railval.execution import Executor, SectionOutcome, make_executor
+from railval.method2 import Method2Result, score
+from railval.record import RunSettings
+from railval.simulation import SectionRun, prepare_fmu
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class RunResult:
+    """Everything one run produced."""
+
+    case: Case
+    characteristic: pd.DataFrame
+    method2: Method2Result
+    simulated: dict[str, pd.DataFrame]
+    warnings: list[str] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+    folder: Path | None = None
+    engine_used: str = ""
+    robustness: list[Any] = field(default_factory=list)  # railval.robustness.Setting
+    units: dict[str, str] = field(default_factory=dict)  # FMU output -> declared unit
+    fmu_path: Path | None = None
+    settings: RunSettings = field(default_factory=RunSettings)
+
+
+def fmu_description(fmu_path: Path) -> Any:
+    """The FMU's declarations (:class:`railval.fmu.FmuDescription`)."""
+    from railval.fmu import FmuPackage
+
+    with FmuPackage(fmu_path) as package:
+        return package.description
+
+
+def load_and_check(folder: Path) -> tuple[Case, Path, CaseCheck]:
+    """Read the case, prepare its FMU, check data files and mapping.
+
+    Raises
+    ------
+    CaseError
+        Every problem at once; exactly what ``railval case check`` reports.
+    """
+    case = load_case(folder)
+    fmu_path = prepare_fmu(case)
+    check = check_case(case, fmu_description(fmu_path))
+    if check.problems:
+        raise CaseError(f"{len(check.problems)} problem(s)", path=folder, problems=check.problems)
+    return case, fmu_path, check
+
+
+def execute(
+    case: Case,
+    fmu_path: Path,
+    executor: Executor,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, SectionRun]:
+    """Every section's run; a failed section is an error naming it and why.
+
+    Raises
+    ------
+    InputError
+        Every failure was an input problem (e.g. an FMU that refuses a start value).
+    SimulationError
+        A section's FMU run failed or its worker died (all failures listed).
+    """
+    outcomes: dict[str, SectionOutcome] = {}
+    # closing: an interruption here stops the executor's workers at once
+    with contextlib.closing(executor.run(case, fmu_path, case.sections)) as stream:
+        for outcome in stream:
+            outcomes[outcome.section] = outcome
+            if progress:
+                progress(outcome.section)
+    failures = [o for o in outcomes.values() if not o.ok]
+    for o in failures:
+        if o.failure == "unexpected" and o.error is not None:
+            raise o.error
+    if failures:
+        lines = [
+            o.reason if o.section in o.reason else f"section {o.section}: {o.reason}"
+            for o in sorted(failures, key=lambda o: o.section)
+        ]
+        if all(o.failure == "input" for o in failures) and failures[0].error is not None:
+            if len({o.reason for o in failures}) == 1:
+                raise failures[0].error
+            raise InputError(f"{len(failures)} section(s) could not run", problems=lines)
+        raise SimulationError(
+            f"{len(failures)} of {len(case.sections)} section(s) failed:\n"
+            + "\n".join(f"  - {line}" for line in lines)
+        )
+    return {sid: o.run for sid, o in outcomes.items() if o.run is not None}
+
+
+def run_case(
+    case: Case,
+    fmu_path: Path,
+    settings: RunSettings | None = None,
+    progress: Callable[[str], None] | None = None,
+    *,
+    executor: Executor | None = None,
+    check: CaseCheck | None = None,
+) -> RunResult:
+    """Simulate, process and score a checked case (see :func:`load_and_check`)."""
+    settings = settings or RunSettings()
+    executor = executor or make_executor(settings.workers, len(case.sections))
+    began = time.perf_counter()
+    runs = execute(case, fmu_path, executor, progress)
+    simulated_at = time.perf_counter()
+    measured = {s.id: read_measured(case, s) for s in case.sections}
+    table, messages = characteristic_table(case, runs, measured)
+    processed_at = time.perf_counter()
+    result = score(table, case.profile)
+    scored_at = time.perf_counter()
+    robust = verdict_robustness(table, case.profile, settings)
+    robust_at = time.perf_counter()
+    simulated = {
+        sid: pd.DataFrame(r.outputs, index=pd.Index(r.time, name="time")) for sid, r in runs.items()
+    }
+    units: dict[str, str] = {}
+    for r in runs.values():
+        units.update(r.units)
+    fmu_messages = [w for s in case.sections for w in runs[s.id].warnings]
+    check_messages = check.warnings if check is not None else []
+    messages = list(dict.fromkeys([*fmu_messages, *check_messages, *messages]))
+    return RunResult(
+        case,
+        table,
+        result,
+        simulated,
+        messages,
+        {
+            "simulation_s": simulated_at - began,
+            "processing_s": processed_at - simulated_at,
+            "scoring_s": scored_at - processed_at,
+            "robustness_s": robust_at - scored_at,
+            "fmu_wall_s": sum(r.wall_s for r in runs.values()),
+            "workers": float(getattr(executor, "workers", 1)),
+        },
+        engine_used=", ".join(sorted({r.engine for r in runs.values()})),
+        robustness=robust,
+        units=units,
+        fmu_path=fmu_path,
+        settings=settings,
+    )
+
+
+def verdict_robustness(
+    table: pd.DataFrame, profile: Any, settings: RunSettings | None = None
+) -> list[Any]:
+    """How robust the verdict is to the choice of sections: the share of balanced
+    selections that validate, 3 per zone (Method 2's minimum), and, when the zones have
+    unequal counts, also the smallest zone's count per zone; exact up to
+    ``settings.robustness_samples`` combinations, else sampled. Empty when the values
+    cannot be used (the verdict is then incomplete anyway)."""
+    from railval.robustness import balanced_setting, build_pool, run_setting
+
+    settings = settings or RunSettings()
+    try:
+        pool = build_pool(table, profile)
+    except InputError:
+        return []
+    smallest = min(pool.sizes, default=0)
+    if smallest == 0:
+        return []
+    choices = [balanced_setting(pool)]
+    if len(set(pool.sizes)) > 1 and smallest != next(iter(choices[0].values())):
+        choices.append(balanced_setting(pool, smallest))
+    return [
+        run_setting(
+            pool,
+            setting,
+            samples=settings.robustness_samples,
+            seed=settings.robustness_seed,
+            exact_limit=settings.robustness_samples,
+            box=False,
+        )
+        for setting in choices
+    ]

@@ -1,0 +1,118 @@
+"""Simulation: one section through the FMU, and the FMU a case runs.
+
+Each wheelset sees the track at its own position (lead-in included, built by
+:mod:`railval.track`); the FMU gets the section's speed in its ``speed_parameter`` and
+the case's and section's start values; what comes back is the section proper, time
+from the section start, each output with the unit the FMU declares.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from railval.case import Case, Section, read_track
+from railval.errors import InputError
+from railval.track import wheelset_inputs
+
+
+@dataclass(frozen=True)
+class SectionRun:
+    """One section's simulated outputs over the section proper.
+
+    Attributes
+    ----------
+    section
+        Section id.
+    time
+        Time from the section start. [s]
+    outputs
+        FMU output name -> samples (in ``units``).
+    units
+        FMU output name -> unit the FMU declares (``""`` where none).
+    wall_s
+        Wall time of the FMU run. [s]
+    warnings
+        What the FMU layer reported for the run.
+    engine
+        Engine and why it was chosen.
+    """
+
+    section: str
+    time: np.ndarray
+    outputs: dict[str, np.ndarray]
+    wall_s: float
+    warnings: tuple[str, ...] = ()
+    engine: str = ""
+    units: dict[str, str] = field(default_factory=dict)
+
+
+def simulate_section(case: Case, section: Section, fmu: Any) -> SectionRun:
+    """Simulate one section (lead-in included) with an open :class:`railval.fmu.Fmu`
+    and keep the section proper.
+
+    Raises
+    ------
+    SimulationError
+        The FMU failed (FMI error, solver failure, non-finite output).
+    """
+    track = read_track(case, section)
+    lead_in = case.lead_in_m
+    # one sample beyond the section's end, so the output grid covers all of it
+    duration = (lead_in + section.length_m) / section.speed + 1.0 / case.output_rate_hz
+    inputs = wheelset_inputs(
+        track,
+        section.speed,
+        case.wheelsets,
+        section.start_m - lead_in,
+        duration,
+        case.output_rate_hz,
+        case.track_inputs,
+    )
+    began = time.perf_counter()
+    result = fmu.simulate(
+        inputs,
+        start_values=case.section_start_values(section),
+        stop_time=float(inputs.index[-1]),
+        output_interval=1.0 / case.output_rate_hz,
+        outputs=case.fmu_outputs(),
+    )
+    wall = time.perf_counter() - began
+    signals = result.signals
+    t = signals.index.to_numpy()
+    proper = t >= lead_in / section.speed - 1e-9
+    return SectionRun(
+        section.id,
+        t[proper] - t[proper][0],
+        {c: signals[c].to_numpy()[proper] for c in signals.columns},
+        wall,
+        tuple(f"FMU: {w}" for w in result.warnings),
+        f"{result.engine} ({fmu.engine_reason})",
+        {c: str(result.units.get(c, "")) for c in signals.columns},
+    )
+
+
+def prepare_fmu(case: Case) -> Path:
+    """The FMU to run: the case's ``.fmu``, or its source folder built into
+    ``CASE/.railval``.
+
+    Raises
+    ------
+    InputError
+        No FMU at the case's ``[fmu] path``.
+    """
+    path = case.fmu_path
+    if path.is_file():
+        return path
+    if path.is_dir() and (path / "sources").is_dir() and not (path / "binaries").is_dir():
+        from railval.fmu import build_fmu
+
+        out = case.root / ".railval" / f"{path.parent.name}_{path.name}.fmu"
+        return build_fmu(path, out).fmu
+    if path.is_dir():
+        return path
+    raise InputError("FMU not found (case.toml fmu.path)", path=path)
