@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
+import os
 import shutil
-import tempfile
-from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from case_helpers import ROOT, copy_of, make_case, temp_leftovers
 from railval.case import check_case, load_case
 from railval.cli import app
 from railval.pipeline import run_case
@@ -21,53 +22,7 @@ from railval.record import RunSettings
 from railval.simulation import prepare_fmu
 from railval.synth import synthesize_case
 
-ROOT = Path(__file__).parents[1]
 runner = CliRunner()
-
-RECIPE = """
-[recipe]
-name = "{name}"
-description = "test case"
-vehicle = "RailCoach"
-fmu = "{fmu}"
-seed = 7
-sections_per_zone = [3, 3, 3, 3]
-radius_m = [[inf, inf], [700.0, 1200.0], [400.0, 500.0], [250.0, 300.0]]
-cant_mm = [0.0, 100.0, 130.0, 150.0]
-cant_deficiency_mm = [0.0, 130.0, 130.0, 130.0]
-speed_kmh_zone1 = 160.0
-section_length_m = [250.0, 250.0, 100.0, 100.0]
-lead_in_m = 120.0
-output_rate_hz = 100.0
-irregularity = "low"
-
-[model]
-mu_tread = 0.45
-mu_flange = 0.45
-
-[truth]
-{truth}
-"""
-
-
-@contextlib.contextmanager
-def copy_of(case: Path, name: str) -> Iterator[Path]:
-    """A throw-away copy of a case beside it (its FMU path is relative to the folder)."""
-    folder = case.parent / name
-    shutil.rmtree(folder, ignore_errors=True)
-    shutil.copytree(case, folder, ignore=shutil.ignore_patterns("runs"))
-    try:
-        yield folder
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
-
-
-def make_case(base: Path, name: str, truth: str) -> Path:
-    recipe = base / f"{name}.toml"
-    recipe.write_text(
-        RECIPE.format(name=name, fmu=ROOT / "fmus" / "RailCoach" / "fmi2", truth=truth)
-    )
-    return synthesize_case(recipe, base / name).root
 
 
 @pytest.fixture(scope="session")
@@ -79,6 +34,32 @@ def cases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     }
 
 
+@dataclass(frozen=True)
+class SharedRun:
+    """The one nominal run of the session: ``railval run --workers 2`` on a copy."""
+
+    folder: Path
+    run: Path
+    output: str
+    exit_code: int
+    values: pd.DataFrame
+    leftovers_before: set[Path]
+    leftovers_after: set[Path]
+
+
+@pytest.fixture(scope="session")
+def nominal_run(cases: dict[str, Path]) -> SharedRun:
+    folder = cases["nominal"].parent / "shared-run"
+    shutil.copytree(cases["nominal"], folder)
+    before = temp_leftovers()
+    result = runner.invoke(app, ["run", str(folder), "--workers", "2"], env={"COLUMNS": "200"})
+    after = temp_leftovers()
+    runs = list((folder / "runs").iterdir()) if (folder / "runs").is_dir() else []
+    assert len(runs) == 1, result.output
+    values = pd.read_parquet(runs[0] / "characteristic_values.parquet")
+    return SharedRun(folder, runs[0], result.output, result.exit_code, values, before, after)
+
+
 def test_synthetic_case_says_so(cases: dict[str, Path]) -> None:
     case = load_case(cases["nominal"])
     assert case.synthetic
@@ -86,75 +67,81 @@ def test_synthetic_case_says_so(cases: dict[str, Path]) -> None:
     assert "NOT real" in (cases["nominal"] / "case.toml").read_text()
 
 
-def test_nominal_truth_validates_with_small_normalised_values(cases: dict[str, Path]) -> None:
-    case = load_case(cases["nominal"])
-    fmu = prepare_fmu(case)
-    assert check_case(case).problems == []
-    result = run_case(case, fmu, RunSettings(workers=1))
-    assert result.method2.verdict == "validated"
-    assert len(result.method2.quantities) == 12
-    for s in result.method2.quantities:
-        assert s.normalised_mean < 0.05 and s.normalised_std < 0.05, s
+def test_nominal_truth_validates_with_vanishing_normalised_values(
+    nominal_run: SharedRun,
+) -> None:
+    """Truth = model, no sensor noise: simulated and measured signals are the same
+    numbers, so every difference is rounding (about 1e-14 of the limits)."""
+    assert nominal_run.exit_code == 0, nominal_run.output
+    assert "verdict: validated" in nominal_run.output
+    result = json.loads((nominal_run.run / "method2.json").read_text())
+    assert result["verdict"] == "validated"
+    assert len(result["quantities"]) == 12
+    for s in result["quantities"]:
+        assert abs(s["normalised_mean"]) < 1e-9 and s["normalised_std"] < 1e-9, s
 
 
 def test_lubricated_truth_fails_on_y_q(cases: dict[str, Path]) -> None:
-    result = runner.invoke(
-        app,
-        ["run", str(cases["lubricated"]), "--workers", "2", "--no-save"],
-        env={"COLUMNS": "80"},
-    )
-    assert result.exit_code == 1, result.output
-    assert "verdict: not validated" in result.output
-    assert "beyond the validation limits: (Y/Q)" in result.output  # the table says which
-    # the table fits an 80-column terminal: nothing cut short
-    assert "…" not in result.output
-    for row in ("ΣY_max [kN]", "(Y/Q)_qst", "z̈*_rms [m/s2]"):
-        assert row in result.output
-    case = load_case(cases["lubricated"])
-    scores = run_case(case, prepare_fmu(case), RunSettings(workers=1)).method2
-    failing = {s.quantity for s in scores.quantities if not s.passed}
+    with copy_of(cases["lubricated"], "lubricated-run") as folder:
+        result = runner.invoke(app, ["run", str(folder), "--workers", "2"], env={"COLUMNS": "80"})
+        assert result.exit_code == 1, result.output
+        assert "verdict: not validated" in result.output
+        assert "beyond the validation limits: (Y/Q)" in result.output  # the table says which
+        # the table fits an 80-column terminal: nothing cut short
+        assert "…" not in result.output
+        for row in ("ΣY_max [kN]", "(Y/Q)_qst", "z̈*_rms [m/s2]"):
+            assert row in result.output
+        (run,) = list((folder / "runs").iterdir())
+        scores = json.loads((run / "method2.json").read_text())["quantities"]
+    failing = {s["quantity"] for s in scores if not s["passed"]}
     assert failing & {"y_q_max", "y_q_qst"}
     assert failing <= {"y_q_max", "y_q_qst", "sum_y_qst", "sum_y_max", "q_qst", "q_max"}
 
 
-def test_run_writes_a_complete_run_folder(cases: dict[str, Path]) -> None:
-    extracted = set(Path(tempfile.gettempdir()).glob("railval-fmu-*"))
-    with copy_of(cases["nominal"], "with-run-folder") as folder:
-        result = runner.invoke(app, ["run", str(folder), "--workers", "2"], env={"COLUMNS": "200"})
-        assert result.exit_code == 0, result.output
-        # the workers' extracted FMU folders are removed when the pool ends
-        assert set(Path(tempfile.gettempdir()).glob("railval-fmu-*")) == extracted
-        (run,) = list((folder / "runs").iterdir())
-        for name in (
-            "method2.json",
-            "method2.csv",
-            "characteristic_values.csv",
-            "characteristic_values.parquet",
-            "run.json",
-        ):
-            assert (run / name).is_file(), name
-        assert len(list((run / "simulated").glob("*.parquet"))) == 12
-        # 3 sections per zone: the one balanced selection is the case itself, so the
-        # robustness share is 1 exactly when the verdict is "validated"
-        meta = json.loads((run / "run.json").read_text())
-        (robust,) = meta["robustness"]
-        assert robust["combinations"] == 1 and robust["exact"]
-        assert robust["share_validated"] == (1.0 if meta["verdict"] == "validated" else 0.0)
-        assert "robustness: 100.0 % of the 1 selections of 3 sections per zone" in result.output
-        table = pd.read_csv(run / "characteristic_values.csv")
-        assert set(table.columns) >= {
-            "section",
-            "zone",
-            "quantity",
-            "signal",
-            "simulated",
-            "measured",
-            "unit",
-        }
+def test_run_writes_a_complete_run_folder(nominal_run: SharedRun) -> None:
+    # the FMU unpacked for the workers is removed when the pool ends
+    assert nominal_run.leftovers_after == nominal_run.leftovers_before
+    run = nominal_run.run
+    for name in (
+        "method2.json",
+        "method2.csv",
+        "characteristic_values.csv",
+        "characteristic_values.parquet",
+        "run.json",
+    ):
+        assert (run / name).is_file(), name
+    assert len(list((run / "simulated").glob("*.parquet"))) == 12
+    # units travel with the simulated signals, as the FMU declares them
+    units = json.loads((run / "simulated" / "units.json").read_text())
+    assert units["time"] == "s" and units["Q.ws1.right"] == "N"
+    assert units["carbody.ay.bogie1"] == "m/s2"
+    # 3 sections per zone: the one balanced selection is the case itself, so the
+    # robustness share is 1 exactly when the verdict is "validated"
+    text = (run / "run.json").read_text()
+    meta = json.loads(text)
+    (robust,) = meta["robustness"]
+    assert robust["combinations"] == 1 and robust["exact"]
+    assert robust["share_validated"] == (1.0 if meta["verdict"] == "validated" else 0.0)
+    assert "robustness: 100.0 % of the 1 selections of 3 sections per zone" in nominal_run.output
+    # no absolute path of this machine: the FMU by name and checksum
+    assert str(ROOT) not in text and str(nominal_run.folder) not in text
+    assert meta["fmu"]["file"] == ".railval/RailCoach_fmi2.fmu"
+    assert len(meta["fmu"]["sha256"]) == 64
+    assert meta["settings"]["workers"] == 2
+    table = pd.read_csv(run / "characteristic_values.csv")
+    assert set(table.columns) >= {
+        "section",
+        "zone",
+        "quantity",
+        "signal",
+        "simulated",
+        "measured",
+        "unit",
+    }
 
 
 def test_reset_reuse_from_case_toml_is_recorded_and_changes_nothing(
-    cases: dict[str, Path],
+    cases: dict[str, Path], nominal_run: SharedRun
 ) -> None:
     """reuse = "reset": the first section's self-test passes for the example coach, the
     characteristic values equal those of fresh instances, run.json records the setting."""
@@ -169,13 +156,25 @@ def test_reset_reuse_from_case_toml_is_recorded_and_changes_nothing(
         assert meta["engine_used"].startswith("native")
         assert not any("reset() is not used" in w for w in meta["warnings"])
         with_reset = pd.read_parquet(run / "characteristic_values.parquet")
-    case = load_case(cases["nominal"])
-    fresh = run_case(case, prepare_fmu(case), RunSettings(workers=1)).characteristic
-    pd.testing.assert_frame_equal(with_reset, fresh, check_exact=True)
+    pd.testing.assert_frame_equal(with_reset, nominal_run.values, check_exact=True)
+
+
+def _edit(path: Path, old: str, new: str) -> None:
+    text = path.read_text()
+    assert old in text, (path, old)
+    path.write_text(text.replace(old, new, 1))
+
+
+USER_PROFILES = {
+    "profile key typo": "[quantities.sum_y_max.limit]\nmean = { value = 1.0 }\n",
+    "profile design typo": "[design]\nmin_sections_per_zon = { value = 3 }\n",
+    "band-pass order 2": "[quantities.carbody_lateral_rms.filter]\norder = { value = 2 }\n",
+}
 
 
 def _break(folder: Path, how: str) -> None:
     first = "Z1S01"
+    toml = folder / "case.toml"
     if how == "missing track file":
         (folder / "track" / f"{first}.parquet").unlink()
     elif how in ("missing column", "NaN", "coarse sampling"):
@@ -196,29 +195,58 @@ def _break(folder: Path, how: str) -> None:
         else:
             frame.loc[50, "distance_m"] = frame.loc[40, "distance_m"]
         frame.to_parquet(path, index=False)
-    elif how in ("unit", "unknown variable", "reuse", "allow_execution_tool"):
-        text = (folder / "case.toml").read_text()
-        if how == "reuse":
-            text = text.replace("[fmu]\n", '[fmu]\nreuse = "sometimes"\n')
-        elif how == "allow_execution_tool":
-            text = text.replace("[fmu]\n", '[fmu]\nallow_execution_tool = "yes"\n')
-        elif how == "unit":
-            text = text.replace(
-                'measured_column = "Q_ws1_outer"\nmeasured_unit = "N"',
-                'measured_column = "Q_ws1_outer"\nmeasured_unit = "m/s2"',
-            )
-        else:
-            text = text.replace('fmu_output = "Q.ws1.right"', 'fmu_output = "Q.ws1.rigth"')
-        (folder / "case.toml").write_text(text)
-    elif how in ("short section", "zone radius", "cant deficiency"):
+    elif how == "reuse":
+        _edit(toml, "[fmu]\n", '[fmu]\nreuse = "sometimes"\n')
+    elif how == "allow_execution_tool":
+        _edit(toml, "[fmu]\n", '[fmu]\nallow_execution_tool = "yes"\n')
+    elif how == "speed parameter":
+        _edit(toml, "[fmu]\n", '[fmu]\nspeed_parameter = "velocity"\n')
+    elif how == "unit":
+        _edit(
+            toml,
+            'measured_column = "Q_ws1_outer"\nmeasured_unit = "N"',
+            'measured_column = "Q_ws1_outer"\nmeasured_unit = "m/s2"',
+        )
+    elif how == "unit against the FMU":
+        _edit(
+            toml,
+            'fmu_output = "SumY.ws1"\nfmu_unit = "N"',
+            'fmu_output = "SumY.ws1"\nfmu_unit = "kN"',
+        )
+    elif how == "unknown variable":
+        _edit(toml, 'fmu_output = "Q.ws1.right"', 'fmu_output = "Q.ws1.rigth"')
+    elif how == "lead-in as text":
+        _edit(toml, "lead_in_m = 120.0", 'lead_in_m = "long"')
+    elif how == "misspelt key":
+        _edit(toml, "lead_in_m = 120.0", "lead_inm = 120.0")
+    elif how == "misspelt table":
+        _edit(toml, "[simulation]", "[simulaton]")
+    elif how == "interface typo":
+        _edit(toml, 'interface = "ModelExchange"', 'interface = "ModelExchang"')
+    elif how == "interface Foo":
+        _edit(toml, 'interface = "ModelExchange"', 'interface = "Foo"')
+    elif how == "negative output rate":
+        _edit(toml, "output_rate_hz = 100.0", "output_rate_hz = -200.0")
+    elif how == "sign":
+        _edit(toml, "sign = -1.0", "sign = -2.0")
+    elif how == "unknown profile":
+        _edit(toml, 'profile = "en14363-2016-method2"', 'profile = "en14363-2016-methd2"')
+    elif how in USER_PROFILES:
+        (folder / "mine.toml").write_text(USER_PROFILES[how])
+        _edit(toml, 'profile = "en14363-2016-method2"', 'profile = "mine.toml"')
+    elif how == "escaping section id":
         sections = pd.read_csv(folder / "sections.csv", dtype={"id": str})
-        if how == "short section":
-            sections.loc[0, "end_m"] = sections.loc[0, "start_m"] + 120.0
-        elif how == "zone radius":
+        sections.loc[0, "id"] = "../../PWN"
+        sections.to_csv(folder / "sections.csv", index=False)
+    elif how in ("zone radius", "cant deficiency"):
+        sections = pd.read_csv(folder / "sections.csv", dtype={"id": str})
+        if how == "zone radius":
             sections.loc[sections["zone"] == 3, "radius_m"] = 1000.0
         else:
             sections.loc[sections["zone"] == 4, "cant_deficiency_mm"] += 40.0
         sections.to_csv(folder / "sections.csv", index=False)
+    else:
+        raise AssertionError(how)
 
 
 @pytest.mark.parametrize(
@@ -227,28 +255,56 @@ def _break(folder: Path, how: str) -> None:
         ("missing track file", "track/Z1S01.csv: file not found"),
         ("missing column", "missing column(s) Q_ws1_outer"),
         ("unit", "cannot convert m/s2 (acceleration) to N (force)"),
+        (
+            "unit against the FMU",
+            "signal SumY_ws1: unit mismatch: case.toml says 'kN' but the FMU declares 'N' "
+            "for SumY.ws1",
+        ),
         ("non-monotonic distance", "distance_m is not strictly increasing"),
         ("gap", "gap of"),
         ("NaN", "column carbody_az_front has 1 missing or non-finite value(s)"),
         ("coarse sampling", "too coarse for the 20 Hz filter"),
-        ("short section", "requires at least 250 m"),
         ("zone radius", "is outside zone 3"),
         ("unknown variable", "did you mean 'Q.ws1.right'"),
         ("cant deficiency", "mm in sections.csv, but speed, radius and cant give"),
-        ("reuse", "fmu.reuse must be fresh or reset, not 'sometimes'"),
-        ("allow_execution_tool", "fmu.allow_execution_tool has an unexpected value 'yes'"),
+        ("reuse", "fmu.reuse: must be one of fresh, reset, not 'sometimes'"),
+        ("allow_execution_tool", "fmu.allow_execution_tool: expected true or false, got 'yes'"),
+        ("speed parameter", "fmu.speed_parameter: no FMU parameter 'velocity'"),
+        ("lead-in as text", "simulation.lead_in_m: expected a number, got 'long'"),
+        ("misspelt key", "simulation.lead_inm: unknown key; did you mean 'lead_in_m'?"),
+        ("misspelt table", "simulaton: unknown key; did you mean 'simulation'?"),
+        (
+            "interface typo",
+            "fmu.interface: must be one of ModelExchange, CoSimulation, not "
+            "'ModelExchang'; did you mean 'ModelExchange'?",
+        ),
+        ("interface Foo", "fmu.interface: must be one of ModelExchange, CoSimulation, not 'Foo'"),
+        ("negative output rate", "simulation.output_rate_hz: must be positive, got -200.0"),
+        ("sign", "signals.YQ_ws1_outer.sign: must be 1 or -1, got -2.0"),
+        ("unknown profile", "'en14363-2016-methd2' is neither a profile shipped with railval"),
+        ("profile key typo", "quantities.sum_y_max.limit: unknown key; did you mean 'limits'?"),
+        (
+            "profile design typo",
+            "design.min_sections_per_zon: unknown key; did you mean 'min_sections_per_zone'?",
+        ),
+        ("band-pass order 2", "filter.order: order 2 cannot be realised for a zero-phase bandpass"),
+        ("escaping section id", "id '../../PWN' is not a safe file name"),
     ],
 )
 def test_bad_case_is_reported_and_not_run(cases: dict[str, Path], how: str, message: str) -> None:
+    """Each mistake: case check and run both refuse it with exit 2 and the same message,
+    no traceback, nothing written (case check and run agree)."""
     with copy_of(cases["nominal"], f"broken-{how.replace(' ', '-')}") as folder:
         _break(folder, how)
         check = runner.invoke(app, ["case", "check", str(folder)])
         assert check.exit_code == 2, check.output
-        assert message in check.output
+        assert message in check.output, check.output
         assert "Traceback" not in check.output
         run = runner.invoke(app, ["run", str(folder), "--workers", "1"])
-        assert run.exit_code == 2
+        assert run.exit_code == 2, run.output
+        assert message in run.output
         assert not (folder / "runs").exists()
+        assert not (folder.parent / "PWN.parquet").exists()
 
 
 def test_case_check_passes_on_the_demo_case() -> None:
@@ -257,7 +313,9 @@ def test_case_check_passes_on_the_demo_case() -> None:
     assert "synthetic" in result.output
 
 
-def test_measured_mdf4_gives_the_same_values(cases: dict[str, Path]) -> None:
+def test_measured_mdf4_gives_the_same_values(
+    cases: dict[str, Path], nominal_run: SharedRun
+) -> None:
     from asammdf import MDF, Signal
 
     with copy_of(cases["nominal"], "mdf") as folder:
@@ -287,12 +345,9 @@ def test_measured_mdf4_gives_the_same_values(cases: dict[str, Path]) -> None:
         )
         case = load_case(folder)
         assert check_case(case).problems == []
-        mdf_values = run_case(case, prepare_fmu(case), RunSettings(workers=1)).characteristic
-        reference = load_case(cases["nominal"])
-        ref_values = run_case(
-            reference, prepare_fmu(reference), RunSettings(workers=1)
-        ).characteristic
-        pd.testing.assert_frame_equal(mdf_values, ref_values, rtol=1e-9)
+        mdf_values = run_case(case, prepare_fmu(case), RunSettings(workers=2)).characteristic
+        # asammdf stores float64 samples: the same numbers up to the raster's time axis
+        pd.testing.assert_frame_equal(mdf_values, nominal_run.values, rtol=1e-9)
 
 
 def test_worker_fmu_failure_is_reported_not_a_traceback(cases: dict[str, Path]) -> None:
@@ -310,7 +365,9 @@ def test_worker_fmu_failure_is_reported_not_a_traceback(cases: dict[str, Path]) 
         assert not (folder / "runs").exists()
 
 
-def test_csv_and_parquet_files_give_the_same_values(cases: dict[str, Path]) -> None:
+def test_csv_and_parquet_files_give_the_same_values(
+    cases: dict[str, Path], nominal_run: SharedRun
+) -> None:
     with copy_of(cases["nominal"], "csv") as folder:
         for kind in ("track", "measured"):
             for parquet in (folder / kind).glob("*.parquet"):
@@ -322,11 +379,8 @@ def test_csv_and_parquet_files_give_the_same_values(cases: dict[str, Path]) -> N
         assert case.track_file(case.sections[0]).suffix == ".csv"
         assert check_case(case).problems == []
         csv_values = run_case(case, prepare_fmu(case), RunSettings(workers=2)).characteristic
-        reference = load_case(cases["nominal"])
-        ref_values = run_case(
-            reference, prepare_fmu(reference), RunSettings(workers=2)
-        ).characteristic
-        pd.testing.assert_frame_equal(csv_values, ref_values, rtol=1e-12)
+        # %.17g round-trips every float64 exactly
+        pd.testing.assert_frame_equal(csv_values, nominal_run.values, rtol=1e-12)
 
 
 def test_committed_demo_case_is_what_its_recipe_writes(tmp_path: Path) -> None:
@@ -350,21 +404,174 @@ def test_committed_demo_case_is_what_its_recipe_writes(tmp_path: Path) -> None:
                 assert error <= 1e-6 * scale, (folder, name, column, error)
 
 
-def test_interrupted_run_exits_130_and_writes_nothing(
-    cases: dict[str, Path], monkeypatch: pytest.MonkeyPatch
+def test_interrupted_writing_of_the_run_folder_leaves_nothing(
+    cases: dict[str, Path], nominal_run: SharedRun, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import railval.run
+    """Ctrl-C while the run folder is being written (after the values, before method2.csv):
+    exit 130, no run folder, no partial folder beside it."""
+    import railval.pipeline
+    from railval.method2 import score
+    from railval.method2.result import Method2Result
+    from railval.pipeline import RunResult
 
-    def interrupted(*_args: object, **_kw: object) -> None:
-        raise KeyboardInterrupt  # as Ctrl-C in the middle of the simulations
+    written: list[str] = []
 
-    monkeypatch.setattr(railval.run, "run_case", interrupted)
+    def fake_run(case: object, fmu_path: Path, *_args: object, **_kw: object) -> RunResult:
+        table = nominal_run.values
+        return RunResult(case, table, score(table, case.profile), {}, fmu_path=fmu_path)  # type: ignore[arg-type,attr-defined]
+
+    def interrupted_csv(self: Method2Result, path: Path) -> None:
+        written.extend(p.name for p in Path(path).parent.iterdir())
+        raise KeyboardInterrupt  # as Ctrl-C in the middle of the writing
+
+    monkeypatch.setattr(railval.pipeline, "run_case", fake_run)
+    monkeypatch.setattr(Method2Result, "to_csv", interrupted_csv)
     with copy_of(cases["nominal"], "interrupted") as folder:
         result = runner.invoke(app, ["run", str(folder)])
         assert result.exit_code == 130, result.output
         assert "interrupted" in result.output
         assert "Traceback" not in result.output
-        assert not (folder / "runs").exists() or not any((folder / "runs").iterdir())
+        assert "characteristic_values.parquet" in written  # it was inside the writing
+        assert list((folder / "runs").iterdir()) == []
+
+
+def test_interrupt_during_the_simulations_stops_the_workers_and_leaves_nothing(
+    cases: dict[str, Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Ctrl-C arriving while a 2-worker pool simulates: exit 130, the pending sections are
+    dropped, no run folder and no unpacked FMU left in the temporary directory."""
+    from railval.execution.local import LocalExecutor
+
+    original = LocalExecutor._outcomes
+
+    def interrupted(self: LocalExecutor, *args: Any) -> Any:
+        stream = original(self, *args)
+        yield next(stream)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(LocalExecutor, "_outcomes", interrupted)
+    before = temp_leftovers()
+    with copy_of(cases["nominal"], "interrupted-sim") as folder:
+        result = runner.invoke(app, ["run", str(folder), "--workers", "2"])
+        assert result.exit_code == 130, result.output
+        assert "Traceback" not in result.output
+        assert not (folder / "runs").exists()
+    assert temp_leftovers() == before
+
+
+def test_dead_worker_is_a_simulation_error_naming_the_sections(
+    cases: dict[str, Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A worker killed by its FMU (here: it exits abruptly in one section) is exit 3 with
+    the failed sections named, never a traceback or a verdict; nothing is left behind."""
+    import railval.execution.local
+
+    real = railval.execution.local.simulate_section
+
+    def crashing(case: Any, section: Any, fmu: Any) -> Any:
+        if section.id == "Z2S01":
+            os._exit(70)  # as a segfault in the FMU's native code would end the worker
+        return real(case, section, fmu)
+
+    monkeypatch.setattr(railval.execution.local, "simulate_section", crashing)
+    before = temp_leftovers()
+    with copy_of(cases["nominal"], "dead-worker") as folder:
+        result = runner.invoke(app, ["run", str(folder), "--workers", "2"])
+        assert result.exit_code == 3, result.output
+        assert "section Z2S01: a worker process died" in result.output
+        assert "Traceback" not in result.output and "BrokenProcessPool" not in result.output
+        assert not (folder / "runs").exists()
+    assert temp_leftovers() == before
+
+
+def test_fmu_larger_than_the_extraction_limit_is_refused(
+    cases: dict[str, Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("RAILVAL_FMU_MAX_MB", "0.01")
+    before = temp_leftovers()
+    with copy_of(cases["nominal"], "big-fmu") as folder:
+        for command in (["case", "check", str(folder)], ["run", str(folder)]):
+            result = runner.invoke(app, command)
+            assert result.exit_code == 2, result.output
+            assert "more than railval unpacks (0.01 MiB; set RAILVAL_FMU_MAX_MB" in result.output
+        assert not (folder / "runs").exists()
+    assert temp_leftovers() == before
+
+
+def test_section_shorter_than_its_zone_is_a_warning_kept_as_evidence(
+    cases: dict[str, Path],
+) -> None:
+    """Rule section_length is a warning in the shipped profile: case check shows it and
+    passes, the run prints it and keeps it in run.json (the same text both times)."""
+    message = "section Z1S01: 120 m long; zone 1 requires at least 250 m (rule section_length)"
+    with copy_of(cases["nominal"], "short-section") as folder:
+        sections = pd.read_csv(folder / "sections.csv", dtype={"id": str})
+        sections.loc[0, "end_m"] = sections.loc[0, "start_m"] + 120.0
+        sections.to_csv(folder / "sections.csv", index=False)
+        check = runner.invoke(app, ["case", "check", str(folder)], env={"COLUMNS": "200"})
+        assert check.exit_code == 0, check.output
+        assert f"standard compliance: {message}" in check.output
+        run = runner.invoke(app, ["run", str(folder), "--workers", "2"], env={"COLUMNS": "200"})
+        assert run.exit_code == 0, run.output
+        assert f"standard compliance: {message}" in run.output
+        (record,) = list((folder / "runs").iterdir())
+        assert message in json.loads((record / "run.json").read_text())["warnings"]
+
+
+def test_user_profile_is_used_whatever_its_file_name(cases: dict[str, Path]) -> None:
+    """A profile file named myprofile.TOML (strict limits) is the profile of the run: the
+    nominal case (differences about 1e-14) is then not validated, exit 1; never the
+    shipped default in its place."""
+    strict = "".join(
+        f"[quantities.{q}.limits]\nmean = {{ value = 1e-30 }}\nstd = {{ value = 1e-30 }}\n"
+        for q in ("y_q_max", "q_qst")
+    )
+    with copy_of(cases["nominal"], "strict-profile") as folder:
+        (folder / "myprofile.TOML").write_text(strict)
+        _edit(
+            folder / "case.toml", 'profile = "en14363-2016-method2"', 'profile = "myprofile.TOML"'
+        )
+        case = load_case(folder)
+        assert case.profile.quantities["q_qst"].limit_mean.value == 1e-30
+        assert case.profile.quantities["q_qst"].limit_mean.status == "user"
+        result = runner.invoke(app, ["run", str(folder), "--workers", "2", "--no-save"])
+        assert result.exit_code == 1, result.output
+        assert "verdict: not validated" in result.output
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            ("sections_per_zone = [3, 3, 3, 3]\n", ""),
+            "recipe.sections_per_zone: missing (required)",
+        ),
+        (
+            ("sections_per_zone =", "sectons_per_zone ="),
+            "recipe.sectons_per_zone: unknown key; did you mean 'sections_per_zone'?",
+        ),
+        (("[truth]", "[truht]"), "truht: unknown key; did you mean 'truth'?"),
+        (
+            ("cant_mm = [0.0, 100.0, 130.0, 150.0]", "cant_mm = [0.0, 100.0]"),
+            "recipe.cant_mm: 2 value(s) for 4 zones",
+        ),
+    ],
+)
+def test_bad_recipe_is_reported_and_writes_nothing(
+    tmp_path: Path, edit: tuple[str, str], message: str
+) -> None:
+    from case_helpers import RECIPE
+
+    text = RECIPE.format(name="bad", fmu=ROOT / "fmus" / "RailCoach" / "fmi2", truth="")
+    assert edit[0] in text
+    (tmp_path / "bad.toml").write_text(text.replace(edit[0], edit[1]))
+    result = runner.invoke(
+        app, ["synth", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "out")]
+    )
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+    assert "Traceback" not in result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
 
 
 def test_case_check_reports_what_would_make_the_verdict_incomplete(

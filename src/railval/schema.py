@@ -63,8 +63,8 @@ def unknown_key(name: str, where: str, known: list[str]) -> str:
     """``case.toml: [simulaton] is not a known table; did you mean [simulation]?``-style
     text for a key or table name the schema does not know."""
     label = f"{where}{name}"
-    matches = suggest(name, known)
-    hint = f"; did you mean {' or '.join(repr(m) for m in matches)}?" if matches else ""
+    matches = suggest(name, known, n=1)
+    hint = f"; did you mean {matches[0]!r}?" if matches else ""
     return f"{label}: unknown key{hint} (known: {', '.join(known)})"
 
 

@@ -86,8 +86,9 @@ class LocalExecutor:
         except BaseException:
             # Ctrl-C or a failure here: drop what is pending and stop the workers now
             # (a plain shutdown would wait for every queued section)
+            processes = list((getattr(pool, "_processes", None) or {}).values())
             pool.shutdown(wait=False, cancel_futures=True)
-            for process in list(getattr(pool, "_processes", {}).values()):
+            for process in processes:
                 process.terminate()
             raise
         finally:
