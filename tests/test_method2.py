@@ -49,7 +49,8 @@ def design_table(
 
 def test_worked_example_of_the_seeds() -> None:
     # z̈*_max: 24 differences (2 signals x 3 sections x 4 zones) with mean 0.075 m/s2 and
-    # sample std 0.321 m/s2, against limits 0.267 / 0.400 -> 0.28 and 0.80 ([seed-slides], docs/sources.md)
+    # sample std 0.321 m/s2, against limits 0.267 / 0.400 -> 0.28 and 0.80
+    # ([seed-slides], docs/sources.md)
     table = design_table()
     mask = table["quantity"] == "carbody_vertical_max"
     assert mask.sum() == 24

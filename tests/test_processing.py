@@ -179,21 +179,56 @@ def test_chain_max_with_sliding_mean_removes_short_spikes() -> None:
     assert 10e3 < value < 10e3 + 200e3 * (1 / FS * 40.0) / 2.0 * 1.5
 
 
-def test_warnings_for_coarse_sampling_and_short_section() -> None:
-    q = load_profile().quantities["q_max"]
+def test_coarse_sampling_follows_the_profile_rule_severity(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Rule sampling_rate (4 x the highest cut-off): an error in the shipped profile, a
+    kept warning where a user profile makes it one; the same message either way."""
+    q = load_profile().quantities["q_max"]  # 20 Hz low-pass
+    message = "section S1: sampled at 60 Hz, too coarse for the 20 Hz filter of q_max"
+    with pytest.raises(InputError, match=message):
+        characteristic_value(
+            np.ones(500), 60.0, 10.0, q, profile=load_profile(), context="section S1"
+        )
+    user = tmp_path / "warn.toml"
+    user.write_text('[rules.sampling_rate]\nvalue = 4.0\nseverity = "warning"\n')
+    lenient = load_profile(user)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        characteristic_value(
-            np.ones(500),
-            60.0,
-            10.0,
-            q,
-            min_section_length_m=250.0,
-            context="section S1, signal Q11",
-        )
+        characteristic_value(np.ones(500), 60.0, 10.0, q, profile=lenient, context="section S1")
     messages = [str(w.message) for w in caught if issubclass(w.category, StandardComplianceWarning)]
-    assert any("60 Hz is below 4 x the 20 Hz" in m for m in messages)
-    assert any("section S1, signal Q11: section is 83.3 m long" in m for m in messages)
+    assert any(message in m for m in messages), messages
+    # 80 Hz is exactly 4 x 20 Hz: the rule holds
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        characteristic_value(np.ones(800), 80.0, 10.0, q, profile=load_profile())
+
+
+def test_section_length_rule_against_the_zone_minimum() -> None:
+    from railval import compliance
+
+    profile = load_profile()
+    zone = profile.zones[1]  # 250 m minimum (provisional)
+    finding = compliance.section_length(profile, zone, 120.0, "section S1")
+    assert finding is not None and finding.severity == "warning"
+    assert finding.message == (
+        "section S1: 120 m long; zone 1 requires at least 250 m (rule section_length)"
+    )
+    assert compliance.section_length(profile, zone, 250.0, "section S1") is None
+
+
+def test_band_pass_orders_must_be_realisable() -> None:
+    """A Butterworth band-pass has an even order and zero-phase halves it each way: order
+    2 zero-phase cannot be realised and is refused, never silently made 4."""
+    with pytest.raises(InputError, match="order 2 cannot be realised for a zero-phase bandpass"):
+        butterworth("bandpass", [0.4, 10.0], 2, FS, zero_phase=True)
+    with pytest.raises(InputError, match="order 3 cannot be realised for a bandpass"):
+        butterworth("bandpass", [0.4, 10.0], 3, FS, zero_phase=False)
+    for order, zero_phase in ((2, False), (4, True), (8, True)):
+        filt = butterworth("bandpass", [0.4, 10.0], order, FS, zero_phase=zero_phase)
+        # above the band the overall magnitude of an order-N band-pass falls by 10 N
+        # dB/decade (N/2 poles above it); 20 % for the bilinear warping at 40-80 Hz
+        hi = np.abs(filt.gain(np.array([40.0, 80.0]), FS))
+        slope = 20 * np.log10(hi[1] / hi[0]) / math.log10(2.0)  # [dB/decade]
+        assert slope == pytest.approx(-10.0 * order, rel=0.2), (order, slope)
 
 
 def test_units_convert_and_reject() -> None:

@@ -130,7 +130,8 @@ def test_steady_curve_balances_uncompensated_acceleration(vehicle_fmus: Vehicles
 def test_free_yawing_wheelset_finds_the_pure_rolling_line(vehicle_fmus: Vehicles) -> None:
     """With the primary yaw restraint nearly removed (primary_kx 10 kN/m), at balanced cant
     and low speed, a wheelset curves radially on its pure-rolling line y0 = r0 l0 / (λ R)
-    ([textbook] in docs/sources.md), outwards: the check of the rolling-radius and curvature creepages."""
+    ([textbook] in docs/sources.md), outwards: the check of the rolling-radius and
+    curvature creepages."""
     path = vehicle_fmus[("RailCoach", "fmi2")]
     p = parameters(path)
     radius, speed = 2000.0, 10.0
