@@ -306,3 +306,62 @@ def test_internal_error_outside_a_command_body_exits_4(built_fmus: dict[str, Pat
     assert proc.returncode == 4, proc.stderr
     assert "internal error (please report): ValueError: while printing" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_help_shows_units_and_defaults_as_written() -> None:
+    """Square brackets in help texts are shown, not eaten as markup: units and defaults
+    appear in the rendered --help exactly as docs/cli.md shows them."""
+    from railval.cli.reference import rendered_help
+
+    simulate = " ".join(rendered_help(("fmu", "simulate")).split())
+    assert "Stop time [s] [default: the FMU's default experiment]." in simulate
+    assert "Output interval [s] [default: the FMU's step size]." in simulate
+    run = " ".join(rendered_help(("run",)).split())
+    assert "Worker processes (0: one per core, at most one per section) [default: 0]." in run
+    docs = " ".join((Path(__file__).parents[1] / "docs" / "cli.md").read_text().split())
+    assert "Stop time [s] [default: the FMU's default experiment]." in docs
+
+
+def test_every_help_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each `Example:` line of every --help, run in a scratch copy of the repository's
+    layout (the example FMU sources, a small synthetic coach recipe in place of the demo's),
+    in the order a user would: each must exit 0, or 1 where it is a verdict."""
+    import shlex
+
+    import railval.cli.case
+    from railval.cli.reference import examples
+
+    root = Path(__file__).parents[1]
+    (tmp_path / "fmus").symlink_to(root / "fmus")
+    recipes = tmp_path / "cases" / "recipes"
+    recipes.mkdir(parents=True)
+    from case_helpers import RECIPE
+
+    (recipes / "coach-demo.toml").write_text(
+        RECIPE.format(name="coach-demo", fmu="../../fmus/RailCoach/fmi2", truth="")
+        .replace("sections_per_zone = [3, 3, 3, 3]", "sections_per_zone = [4, 4, 4, 4]")
+        .replace("output_rate_hz = 100.0", "output_rate_hz = 80.0")
+    )
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(railval.cli.case, "ROOT", tmp_path)  # `railval demo` runs the copy
+    order = (
+        "fmu build",
+        "fmu info",
+        "fmu check",
+        "fmu simulate",
+        "synth",
+        "case",
+        "run",
+        "robustness",
+        "demo",
+        "limits",
+    )
+    found = examples()
+    ranked = sorted(
+        found,
+        key=lambda e: next((i for i, k in enumerate(order) if e.startswith(f"railval {k}")), 99),
+    )
+    assert len(ranked) >= 10, ranked
+    for example in ranked:
+        result = runner.invoke(app, shlex.split(example)[1:], env={"COLUMNS": "120"})
+        assert result.exit_code == 0, (example, result.output)

@@ -138,3 +138,31 @@ def test_limits_with_missing_profile_exits_2(tmp_path: Path) -> None:
     result = runner.invoke(app, ["limits", "--profile", str(tmp_path / "none.toml")])
     assert result.exit_code == 2
     assert "profile file not found" in result.output
+
+
+def test_every_profile_source_names_a_document_of_docs_sources() -> None:
+    """Each `source` of the shipped profile starts with the key of a document listed in
+    docs/sources.md (the project stands on its own sources)."""
+    import re
+
+    root = Path(__file__).parents[1]
+    listed = set(
+        re.findall(r"^\| `\[([a-z0-9-]+)\]` \|", (root / "docs" / "sources.md").read_text(), re.M)
+    )
+    assert {"seed-slides", "seed-paper", "gensys-uic518", "railval"} <= listed
+    profile = load_profile()
+    for name, value in profile.all_values().items():
+        keys = re.findall(r"\[([a-z0-9-]+)\]", value.source)
+        assert keys and value.source.startswith(f"[{keys[0]}]"), (name, value.source)
+        assert set(keys) <= listed, (name, keys)
+
+
+def test_nothing_cites_a_file_outside_the_repository() -> None:
+    root = Path(__file__).parents[1]
+    files = [root / "README.md", *(root / "src").rglob("*"), *(root / "docs").rglob("*")]
+    citing = [
+        str(p.relative_to(root))
+        for p in files
+        if p.is_file() and p.suffix in (".py", ".md", ".toml") and "DOMAIN.md" in p.read_text()
+    ]
+    assert citing == []
