@@ -103,6 +103,14 @@ def limits(
             f"[{STATUS_STYLE[worst]}]{worst}[/]",
         )
     console.print(zones)
+    rules = compact_table("Rules on the inputs (error: refused; warning: kept as evidence)")
+    for column in ("rule", "value", "severity", "status"):
+        rules.add_column(column)
+    for rule in prof.rules.values():
+        rules.add_row(
+            escape(rule.id), escape(_cell(rule.value)), rule.severity, _status(rule.value)
+        )
+    console.print(rules)
     provisional = prof.provisional_values()
     provisional_symbols = ", ".join(prof.quantities[q].symbol for q in prof.provisional_limits())
     if provisional:
