@@ -342,39 +342,62 @@ def frequency(signal: np.ndarray, dt: float) -> float:
     return (len(crossings) - 1) / 2 / ((crossings[-1] - crossings[0]) * dt)
 
 
+def bounce_closed_form(p: dict[str, float]) -> float:
+    """Damped frequency of the coach's bounce [Hz] from its parameters alone: the
+    symmetric vertical mode of carbody (mass M), both bogie frames (2 m_b) and all
+    wheelsets (4 m_w) on the secondary (4 kz, 4 cz per side), primary (8 kz, 8 cz per
+    axlebox) and wheel-rail contact (8 kc, 8 cc per wheel) springs and dampers: the
+    smallest imaginary part of the eigenvalues of the linear 3-DOF system."""
+    mass = np.diag([p["carbody_mass"], 2 * p["bogie_mass"], 4 * p["wheelset_mass"]])
+
+    def chain(k_s: float, k_p: float, k_w: float) -> np.ndarray:
+        return np.array([[k_s, -k_s, 0.0], [-k_s, k_s + k_p, -k_p], [0.0, -k_p, k_p + k_w]])
+
+    k = chain(4 * p["secondary_kz"], 8 * p["primary_kz"], 8 * p["contact_stiffness"])
+    c = chain(
+        4 * p["secondary_cz"] * p["damper_scale_secondary"],
+        8 * p["primary_cz"] * p["damper_scale_primary"],
+        8 * p["contact_damping"],
+    )
+    inverse = np.linalg.inv(mass)
+    system = np.block([[np.zeros((3, 3)), np.eye(3)], [-inverse @ k, -inverse @ c]])
+    eigen = np.linalg.eigvals(system)
+    return float(min(abs(e.imag) for e in eigen if abs(e.imag) > 1e-9)) / (2 * np.pi)
+
+
+def test_coach_bounce_frequency_is_the_closed_form(vehicle_fmus: Vehicles) -> None:
+    """A 10 mm carbody release rings at the damped bounce frequency of the suspension
+    chain (independent 3-DOF eigenvalue from the declared parameters, 1.0697 Hz): within
+    0.5 %, the resolution of a zero-crossing estimate over four periods sampled at 2 ms
+    (measured: 1.0697 Hz)."""
+    path = vehicle_fmus[("RailCoach", "fmi2")]
+    expected = bounce_closed_form(parameters(path))
+    assert 0.8 < expected < 1.5  # the usual range of a passenger coach's bounce [Hz]
+    inputs = track_inputs(20.0, 10.0, COACH_OFFSETS, {}, dt=0.5)
+    s = run(path, inputs, {"speed": 20.0, "carbody.z": 0.01}, 10.0, dt=0.002)
+    assert frequency(s["carbody.z"].to_numpy(), 0.002) == pytest.approx(expected, rel=0.005)
+
+
 @pytest.mark.parametrize(
-    ("vehicle", "start", "bounce", "sway"),
+    ("vehicle", "start", "sway"),
     [
-        ("RailCoach", {}, (0.8, 1.5), (0.4, 1.0)),
+        ("RailCoach", {}, (0.4, 1.0)),
         # friction dampers off: the linear modes of the friction-damped wagon
-        (
-            "FreightWagon",
-            {"load_state": 0.0, "friction_damper_coefficient": 0.0},
-            (1.5, 5.0),
-            (0.7, 2.5),
-        ),
-        (
-            "FreightWagon",
-            {"load_state": 1.0, "friction_damper_coefficient": 0.0},
-            (1.5, 4.0),
-            (0.7, 2.5),
-        ),
+        ("FreightWagon", {"load_state": 0.0, "friction_damper_coefficient": 0.0}, (0.7, 2.5)),
+        ("FreightWagon", {"load_state": 1.0, "friction_damper_coefficient": 0.0}, (0.7, 2.5)),
     ],
 )
-def test_free_vibration_frequencies(
-    vehicle_fmus: Vehicles,
-    vehicle: str,
-    start: dict[str, float],
-    bounce: tuple[float, float],
-    sway: tuple[float, float],
+def test_lower_sway_frequency_is_in_the_usual_band(
+    vehicle_fmus: Vehicles, vehicle: str, start: dict[str, float], sway: tuple[float, float]
 ) -> None:
+    """The lower sway (coupled lateral-roll mode) in its usual band; the wagon's bounce is
+    checked against its spring stiffness in the next test, the coach's against the closed
+    form above."""
     path = vehicle_fmus[(vehicle, "fmi2")]
     inputs = track_inputs(20.0, 10.0, COACH_OFFSETS, {}, dt=0.5)
-    found = {}
-    for state, band in (("carbody.z", bounce), ("carbody.y", sway)):
-        s = run(path, inputs, {"speed": 20.0, **start, state: 0.01}, 10.0, dt=0.002)
-        found[state] = frequency(s[state].to_numpy(), 0.002)
-        assert band[0] <= found[state] <= band[1], found
+    s = run(path, inputs, {"speed": 20.0, **start, "carbody.y": 0.01}, 10.0, dt=0.002)
+    found = frequency(s["carbody.y"].to_numpy(), 0.002)
+    assert sway[0] <= found <= sway[1], found
 
 
 def test_wagon_two_stage_springs_and_friction_dampers(vehicle_fmus: Vehicles) -> None:
