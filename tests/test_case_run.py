@@ -128,6 +128,10 @@ def test_run_writes_a_complete_run_folder(nominal_run: SharedRun) -> None:
     assert meta["fmu"]["file"] == ".railval/RailCoach_fmi2.fmu"
     assert len(meta["fmu"]["sha256"]) == 64
     assert meta["settings"]["workers"] == 2
+    from railval.record import RunRecord, RunSettings
+
+    assert RunRecord.from_dict(meta).to_dict() == meta  # the record round-trips
+    assert RunSettings.from_dict(meta["settings"]) == RunSettings(workers=2)
     table = pd.read_csv(run / "characteristic_values.csv")
     assert set(table.columns) >= {
         "section",
