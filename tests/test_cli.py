@@ -337,9 +337,14 @@ def test_every_help_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
     recipes.mkdir(parents=True)
     from case_helpers import RECIPE
 
+    # short sections (a kept standard compliance warning) at 80 Hz: a quick case
     (recipes / "coach-demo.toml").write_text(
         RECIPE.format(name="coach-demo", fmu="../../fmus/RailCoach/fmi2", truth="")
-        .replace("sections_per_zone = [3, 3, 3, 3]", "sections_per_zone = [4, 4, 4, 4]")
+        .replace(
+            "section_length_m = [250.0, 250.0, 100.0, 100.0]",
+            "section_length_m = [60.0, 60.0, 40.0, 40.0]",
+        )
+        .replace("lead_in_m = 120.0", "lead_in_m = 60.0")
         .replace("output_rate_hz = 100.0", "output_rate_hz = 80.0")
     )
     monkeypatch.chdir(tmp_path)

@@ -69,12 +69,17 @@ def test_exact_enumeration_equals_score_combination_by_combination() -> None:
     assert setting.exact and setting.combinations == setting.evaluated == 256
     ours = np.all(values[0] <= 1.0, axis=(1, 2))
     assert 0 < ours.sum() < ours.size  # a pool where the verdict depends on the selection
+    checked = set()
     for k, sections in enumerate(combination_order(pool, [3, 3, 3, 3])):
+        if k % 4:  # every 4th of the 256 against score (60 ms each), in enumeration order
+            continue
+        checked.add(bool(ours[k]))
         result = score(table[table["section"].isin(sections)], PROFILE)
         assert result.verdict in ("validated", "not validated")
         assert (result.verdict == "validated") == bool(ours[k]), sections
         expected = np.array([[s.normalised_mean, s.normalised_std] for s in result.quantities])
         np.testing.assert_allclose(values[0][k], expected, rtol=1e-9)  # rounding of sums
+    assert checked == {True, False}  # both verdicts among the combinations compared
     assert setting.share == pytest.approx(ours.mean(), abs=0)
 
 

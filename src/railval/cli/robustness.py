@@ -88,7 +88,7 @@ def robustness(
     sampled with a 95 % interval), which quantities fail and how, and the full case's
     margin (1 - its largest normalised value). Exit 0, or 2 for bad input.
 
-    Example: railval robustness cases/coach-demo --per-zone 3,4 --zone 1=4
+    Example: railval robustness cases/coach-demo --per-zone 2,3 --zone 1=3
     """
     with exit_on_error():
         from railval.robustness import study
