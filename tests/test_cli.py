@@ -265,7 +265,7 @@ def test_cli_starts_without_the_heavy_libraries() -> None:
     """`railval --help`, `--version` and `limits` answer at once: numba, pandas, scipy and
     fmpy are imported by the commands that need them, inside their error handling."""
     code = (
-        "import sys, railval.cli; "
+        "import sys, railval.cli, railval.profile; railval.profile.load_profile(); "
         "print(sorted(m for m in ('numba', 'pandas', 'scipy', 'fmpy') if m in sys.modules))"
     )
     result = subprocess.run(

@@ -458,6 +458,20 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
     )
 
 
+def order_problem(kind: str, order: int, zero_phase: bool) -> str | None:
+    """Why a Butterworth ``kind`` of overall ``order`` cannot be realised exactly, or
+    ``None``: a band-pass has an even order (twice its low-pass prototype's), and a
+    zero-phase filter runs half the order each way."""
+    step = (2 if kind == "bandpass" else 1) * (2 if zero_phase else 1)
+    if order >= step and order % step == 0:
+        return None
+    return (
+        f"order {order} cannot be realised for a {'zero-phase ' if zero_phase else ''}"
+        f"{kind}: it must be a positive multiple of {step} (band-pass orders are even; "
+        "zero-phase halves the order each way)"
+    )
+
+
 def _check_quantity(
     r: _Reader, where: str, parts: Mapping[str, Sourced | None], zones: Mapping[int, Zone]
 ) -> None:
@@ -478,8 +492,6 @@ def _check_quantity(
             )
     order = parts["order"]
     if order is not None and isinstance(order.value, int) and ftype is not None:
-        from railval.signals import order_problem
-
         zero_phase = parts["zero_phase"] is not None and parts["zero_phase"].value is True
         problem = order_problem(str(ftype.value), order.value, zero_phase)
         if problem is not None:

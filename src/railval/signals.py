@@ -25,6 +25,7 @@ import numpy as np
 from scipy import signal as sps
 
 from railval.errors import InputError
+from railval.profile import order_problem
 
 
 @dataclass(frozen=True)
@@ -44,20 +45,6 @@ class Butterworth:
         """Overall complex gain at ``frequency_hz`` [Hz] (real for zero-phase)."""
         _, h = sps.sosfreqz(self.sos, worN=np.asarray(frequency_hz, float), fs=sample_rate)
         return np.abs(h) ** 2 if self.zero_phase else h
-
-
-def order_problem(kind: str, order: int, zero_phase: bool) -> str | None:
-    """Why a Butterworth ``kind`` of overall ``order`` cannot be realised exactly, or
-    ``None``: a band-pass has an even order (twice its low-pass prototype's), and a
-    zero-phase filter runs half the order each way."""
-    step = (2 if kind == "bandpass" else 1) * (2 if zero_phase else 1)
-    if order >= step and order % step == 0:
-        return None
-    return (
-        f"order {order} cannot be realised for a {'zero-phase ' if zero_phase else ''}"
-        f"{kind}: it must be a positive multiple of {step} (band-pass orders are even; "
-        "zero-phase halves the order each way)"
-    )
 
 
 def _warp(f: float, fs: float) -> float:
