@@ -54,7 +54,7 @@ class FilterSpec:
     cutoff_hz
         Cut-off frequency, or the two band edges. [Hz]
     order
-        Order of the overall magnitude response (see :mod:`railval.processing`).
+        Order of the overall magnitude response (see :mod:`railval.signals`).
     zero_phase
         Forward-backward (zero-phase) application instead of causal.
     """
