@@ -77,3 +77,10 @@ def quirk_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     fmus["Array"] = build_fmu(FMU_SOURCES / "QuirkArray_fmi3", out / "QuirkArray_fmi3.fmu").fmu
     fmus["Fmi1"] = build_fmu(FMU_SOURCES / "QuirkFmi1_fmi1", out / "QuirkFmi1_fmi1.fmu").fmu
     return fmus
+
+
+@pytest.fixture(scope="session")
+def faulty_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The deliberately faulty test FMU (tests/fmus/faulty/faulty_fmi2.c), built once."""
+    out = tmp_path_factory.mktemp("faulty")
+    return build_fmu(FMU_SOURCES / "Faulty_fmi2", out / "Faulty_fmi2.fmu").fmu

@@ -463,28 +463,38 @@ def test_interrupt_during_the_simulations_stops_the_workers_and_leaves_nothing(
     assert temp_leftovers() == before
 
 
-def test_dead_worker_is_a_simulation_error_naming_the_sections(
+def test_dead_worker_costs_its_section_only(
     cases: dict[str, Path], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """A worker killed by its FMU (here: it exits abruptly in one section) is exit 3 with
-    the failed sections named, never a traceback or a verdict; nothing is left behind."""
+    """A worker killed by its FMU (here: it exits abruptly in one section) fails that
+    section with the reason; the others are scored, the verdict is incomplete, exit 3,
+    never a traceback; the run record names the section; nothing is left in the temp
+    directory."""
     import railval.execution.local
 
     real = railval.execution.local.simulate_section
 
     def crashing(case: Any, section: Any, fmu: Any) -> Any:
         if section.id == "Z2S01":
-            os._exit(70)  # as a segfault in the FMU's native code would end the worker
+            os._exit(70)  # as a crash in the FMU's native code would end the worker
         return real(case, section, fmu)
 
     monkeypatch.setattr(railval.execution.local, "simulate_section", crashing)
     before = temp_leftovers()
     with copy_of(cases["nominal"], "dead-worker") as folder:
-        result = runner.invoke(app, ["run", str(folder), "--workers", "2"])
+        result = runner.invoke(app, ["run", str(folder), "--workers", "2"], env={"COLUMNS": "300"})
         assert result.exit_code == 3, result.output
-        assert "section Z2S01: a worker process died" in result.output
-        assert "Traceback" not in result.output and "BrokenProcessPool" not in result.output
-        assert not (folder / "runs").exists()
+        assert (
+            "section Z2S01 could not be simulated: the worker process died with exit code 70"
+            in result.output
+        )
+        assert "verdict: incomplete" in result.output
+        assert "Traceback" not in result.output
+        (run,) = list((folder / "runs").iterdir())
+        record = json.loads((run / "run.json").read_text())
+        assert list(record["failed_sections"]) == ["Z2S01"]
+        values = pd.read_parquet(run / "characteristic_values.parquet")
+        assert len(set(values["section"])) == 11 and "Z2S01" not in set(values["section"])
     assert temp_leftovers() == before
 
 

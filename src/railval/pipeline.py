@@ -50,6 +50,8 @@ class RunResult:
     units: dict[str, str] = field(default_factory=dict)  # FMU output -> declared unit
     fmu_path: Path | None = None
     settings: RunSettings = field(default_factory=RunSettings)
+    failed_sections: dict[str, str] = field(default_factory=dict)  # id -> reason
+    executor: str = ""
 
 
 def fmu_description(fmu_path: Path) -> Any:
@@ -81,15 +83,19 @@ def execute(
     fmu_path: Path,
     executor: Executor,
     progress: Callable[[str], None] | None = None,
-) -> dict[str, SectionRun]:
-    """Every section's run; a failed section is an error naming it and why.
+) -> tuple[dict[str, SectionRun], dict[str, str]]:
+    """Every section's run, and the reason of each section that failed.
+
+    A run goes on past failed sections (their reasons become findings of the verdict,
+    which is then ``incomplete``), but not when no section could run at all.
 
     Raises
     ------
     InputError
-        Every failure was an input problem (e.g. an FMU that refuses a start value).
+        No section ran and every failure was an input problem (e.g. an FMU that refuses
+        a start value); one message when they all had the same reason.
     SimulationError
-        A section's FMU run failed or its worker died (all failures listed).
+        No section ran (all failures listed).
     """
     outcomes: dict[str, SectionOutcome] = {}
     # closing: an interruption here stops the executor's workers at once
@@ -102,20 +108,25 @@ def execute(
     for o in failures:
         if o.failure == "unexpected" and o.error is not None:
             raise o.error
-    if failures:
-        lines = [
-            o.reason if o.section in o.reason else f"section {o.section}: {o.reason}"
-            for o in sorted(failures, key=lambda o: o.section)
-        ]
+    runs = {sid: o.run for sid, o in outcomes.items() if o.run is not None}
+    if failures and not runs:
+        lines = [_reason(o) for o in sorted(failures, key=lambda o: o.section)]
         if all(o.failure == "input" for o in failures) and failures[0].error is not None:
             if len({o.reason for o in failures}) == 1:
                 raise failures[0].error
             raise InputError(f"{len(failures)} section(s) could not run", problems=lines)
+        if len({o.reason for o in failures}) == 1 and failures[0].error is not None:
+            raise failures[0].error  # the same failure in every section: say it once
         raise SimulationError(
-            f"{len(failures)} of {len(case.sections)} section(s) failed:\n"
+            f"none of the {len(case.sections)} sections could be simulated:\n"
             + "\n".join(f"  - {line}" for line in lines)
         )
-    return {sid: o.run for sid, o in outcomes.items() if o.run is not None}
+    return runs, {o.section: _reason(o) for o in failures}
+
+
+def _reason(outcome: SectionOutcome) -> str:
+    prefix = f"section {outcome.section}: "
+    return outcome.reason.removeprefix(prefix)
 
 
 def run_case(
@@ -129,16 +140,19 @@ def run_case(
 ) -> RunResult:
     """Simulate, process and score a checked case (see :func:`load_and_check`)."""
     settings = settings or RunSettings()
-    executor = executor or make_executor(settings.workers, len(case.sections))
+    executor = executor or make_executor(
+        settings.workers, len(case.sections), settings.section_timeout_s
+    )
     began = time.perf_counter()
-    runs = execute(case, fmu_path, executor, progress)
+    runs, failed = execute(case, fmu_path, executor, progress)
     simulated_at = time.perf_counter()
-    measured = {s.id: read_measured(case, s) for s in case.sections}
+    measured = {s.id: read_measured(case, s) for s in case.sections if s.id in runs}
     table, messages = characteristic_table(case, runs, measured)
     processed_at = time.perf_counter()
-    result = score(table, case.profile)
+    result = score(table, case.profile, failed)
     scored_at = time.perf_counter()
-    robust = verdict_robustness(table, case.profile, settings)
+    # with sections missing, every selection would be incomplete: no robustness line
+    robust = verdict_robustness(table, case.profile, settings) if not failed else []
     robust_at = time.perf_counter()
     simulated = {
         sid: pd.DataFrame(r.outputs, index=pd.Index(r.time, name="time")) for sid, r in runs.items()
@@ -146,7 +160,7 @@ def run_case(
     units: dict[str, str] = {}
     for r in runs.values():
         units.update(r.units)
-    fmu_messages = [w for s in case.sections for w in runs[s.id].warnings]
+    fmu_messages = [w for s in case.sections if s.id in runs for w in runs[s.id].warnings]
     check_messages = check.warnings if check is not None else []
     messages = list(dict.fromkeys([*fmu_messages, *check_messages, *messages]))
     return RunResult(
@@ -168,6 +182,8 @@ def run_case(
         units=units,
         fmu_path=fmu_path,
         settings=settings,
+        failed_sections=failed,
+        executor=executor.name,
     )
 
 

@@ -30,12 +30,16 @@ class RunSettings:
         Seed of that sampling.
     save
         Write a run folder.
+    section_timeout_s
+        Wall-clock limit of one section's run [s]; ``None``: 30 s plus 10 s per simulated
+        second (:func:`railval.execution.local.section_timeout`).
     """
 
     workers: int = 0
     robustness_samples: int = ROBUSTNESS_SAMPLES
     robustness_seed: int = 0
     save: bool = True
+    section_timeout_s: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values for JSON."""
@@ -72,6 +76,8 @@ class RunRecord:
         Every warning kept as evidence (standard compliance, FMU layer).
     failed_sections
         Section id -> reason, for sections that could not be simulated.
+    executor
+        Where the sections ran (``local``, ``serial``, ``dask``).
     settings
         :class:`RunSettings` as a dict.
     timings_s
@@ -95,6 +101,7 @@ class RunRecord:
     robustness: list[dict[str, Any]] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     failed_sections: dict[str, str] = field(default_factory=dict)
+    executor: str = ""
     settings: dict[str, Any] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)
     created_utc: str = ""

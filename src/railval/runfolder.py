@@ -58,6 +58,8 @@ def run_record(result: RunResult, stamp: str) -> RunRecord:
         verdict=result.method2.verdict,
         robustness=[_robustness(r) for r in result.robustness],
         warnings=list(result.warnings),
+        failed_sections=dict(result.failed_sections),
+        executor=result.executor,
         settings=result.settings.to_dict(),
         timings_s=dict(result.timings),
         created_utc=stamp,

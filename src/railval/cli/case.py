@@ -17,6 +17,7 @@ from railval.cli.common import (
     err_console,
     exit_on_error,
     quantity_label,
+    stoppable,
 )
 
 app = typer.Typer(
@@ -90,20 +91,35 @@ def run(
         show_default=False,
     ),
     no_save: bool = typer.Option(False, "--no-save", help="Do not write a run folder."),
+    section_timeout: float | None = typer.Option(
+        None,
+        "--section-timeout",
+        min=0.001,
+        help="Wall-clock limit of one section's run [s] [default: 30 s + 10 s per "
+        "simulated second].",
+        show_default=False,
+    ),
 ) -> None:
     """Simulate every section, process signals the EN 14363 way and score Method 2.
 
-    Exit 0 validated, 1 not validated or incomplete, 2 input error, 3 simulation error.
+    Each section runs in an isolated worker process: a section whose FMU crashes, hangs
+    past the section timeout, fails or returns non-finite values is reported with its
+    reason, the others finish, and the verdict is incomplete (exit 3).
+
+    Exit 0 validated, 1 not validated or incomplete, 2 input error, 3 simulation error
+    (sections that failed), 130 Ctrl-C, 143 SIGTERM.
 
     Example: railval run cases/coach-demo --workers 2
     """
-    with exit_on_error():
+    with exit_on_error(), stoppable():
         from railval.pipeline import run_case
         from railval.record import RunSettings
         from railval.runfolder import write_run_folder
 
         case, fmu_path, checked = _load_and_check(folder)
-        settings = RunSettings(workers=workers, save=not no_save)
+        settings = RunSettings(
+            workers=workers, save=not no_save, section_timeout_s=section_timeout
+        )
         with _progress() as progress:
             task = progress.add_task("simulating sections", total=len(case.sections))
             result = run_case(
@@ -116,6 +132,8 @@ def run(
         if settings.save:
             write_run_folder(result)
     render(result)
+    if result.failed_sections:
+        raise typer.Exit(ExitCode.SIMULATION_ERROR)
     raise typer.Exit(ExitCode.OK if result.method2.verdict == "validated" else ExitCode.FAILED)
 
 
@@ -172,8 +190,11 @@ def render(result) -> None:  # type: ignore[no-untyped-def]
     zones = compact_table("Sections per zone")
     zones.add_column("zone")
     zones.add_column("sections", justify="right")
+    zones.add_column("failed", justify="right")
     for zone in sorted({s.zone for s in case.sections}):
-        zones.add_row(str(zone), str(sum(s.zone == zone for s in case.sections)))
+        in_zone = [s.id for s in case.sections if s.zone == zone]
+        lost = sum(sid in result.failed_sections for sid in in_zone)
+        zones.add_row(str(zone), str(len(in_zone)), f"[red]{lost}[/]" if lost else "0")
     console.print(zones)
     failing = [s.symbol for s in m2.quantities if s.passed is False]
     if failing:
@@ -239,4 +260,4 @@ def demo(
 
     Example: railval demo
     """
-    run(ROOT / "cases" / "coach-demo", workers=workers, no_save=False)
+    run(ROOT / "cases" / "coach-demo", workers=workers, no_save=False, section_timeout=None)

@@ -48,6 +48,35 @@ class ExitCode(IntEnum):
     SIMULATION_ERROR = 3
     INTERNAL_ERROR = 4  # a bug of railval's (or an exception it did not expect)
     INTERRUPTED = 130  # Ctrl-C (128 + SIGINT), as shells report it
+    TERMINATED = 143  # SIGTERM (128 + 15)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is (the same clean stop as Ctrl-C)."""
+
+
+@contextlib.contextmanager
+def stoppable() -> Iterator[None]:
+    """Ctrl-C and SIGTERM stop the work cleanly (workers stopped, nothing half-written
+    left); a second one kills at once (the default action: on Linux the workers die with
+    the process, see :mod:`railval.execution.local`)."""
+    import signal
+
+    def stop(signum: int, _frame: object) -> None:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+    try:
+        previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 @contextlib.contextmanager
@@ -64,8 +93,10 @@ def exit_on_error() -> Iterator[None]:
         err_console.print(str(exc), highlight=False, markup=False)
         raise typer.Exit(ExitCode.SIMULATION_ERROR) from exc
     except KeyboardInterrupt as exc:
-        err_console.print("[bold yellow]interrupted[/]: partial results were discarded")
-        raise typer.Exit(ExitCode.INTERRUPTED) from exc
+        how = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        err_console.print(f"[bold yellow]{how}[/]: partial results were discarded")
+        code = ExitCode.TERMINATED if isinstance(exc, Terminated) else ExitCode.INTERRUPTED
+        raise typer.Exit(code) from exc
     except Exception as exc:
         if _is_cli_exit(exc):
             raise  # typer's own ways out (exit codes, usage errors)

@@ -5,8 +5,11 @@ An :class:`Executor` takes the case, the FMU file and the sections, and yields o
 :class:`~railval.simulation.SectionRun`, or failed with the reason. What to do with
 failures is the pipeline's decision (:mod:`railval.pipeline`), not the executor's.
 
-Backends: :class:`SerialExecutor` (this process, one FMU), :class:`LocalExecutor`
-(a local process pool, one FMU per worker; the default).
+Backends: :class:`~railval.execution.local.LocalExecutor` (isolated local worker
+processes, one FMU per worker, section timeouts; the default, also for one worker),
+:class:`~railval.execution.serial.SerialExecutor` (this process, no isolation: for
+embedding and debugging), :class:`~railval.execution.dask.DaskExecutor` (a Dask cluster,
+each section isolated in a child process of its Dask worker).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from typing import Literal, Protocol
 from railval.case import Case, Section
 from railval.simulation import SectionRun
 
-Failure = Literal["input", "simulation", "worker", "unexpected"]
+Failure = Literal["input", "simulation", "worker", "timeout", "unexpected"]
 
 
 @dataclass(frozen=True)
@@ -34,9 +37,10 @@ class SectionOutcome:
         The simulated outputs, or ``None`` when the section failed.
     failure
         ``None`` when ok; else ``input`` (the case or FMU cannot be used as asked),
-        ``simulation`` (the FMU failed while running), ``worker`` (the worker process
-        died, e.g. the FMU crashed it) or ``unexpected`` (an exception railval did not
-        expect).
+        ``simulation`` (the FMU failed while running: an FMI error, non-finite outputs),
+        ``worker`` (the worker process died, e.g. the FMU crashed it), ``timeout`` (no
+        result within the section timeout) or ``unexpected`` (an exception railval did
+        not expect).
     reason
         Why it failed, in one message naming the section.
     error
@@ -85,15 +89,15 @@ def failed(section: str, exc: BaseException) -> SectionOutcome:
     return SectionOutcome(section, failure=failure, reason=text, error=exc)
 
 
-def make_executor(workers: int, sections: int) -> Executor:
-    """The default executor for ``workers`` processes (0: all cores) and ``sections``."""
+def make_executor(workers: int, sections: int, timeout_s: float | None = None) -> Executor:
+    """The default executor: ``workers`` isolated local processes (0: one per core), never
+    more than ``sections``; ``timeout_s`` fixes the section timeout."""
     import os
 
     from railval.execution.local import LocalExecutor
-    from railval.execution.serial import SerialExecutor
 
     count = max(1, min(workers or os.cpu_count() or 1, sections))
-    return SerialExecutor() if count == 1 else LocalExecutor(count)
+    return LocalExecutor(count, timeout_s)
 
 
 __all__ = ["Executor", "Failure", "Progress", "SectionOutcome", "failed", "make_executor"]

@@ -5,6 +5,7 @@ normalised by the validation limits (EN 14363:2016 Validation Method 2, as prese
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
@@ -82,7 +83,9 @@ def _score_quantity(
     )
 
 
-def score(table: pd.DataFrame, profile: Profile) -> Method2Result:
+def score(
+    table: pd.DataFrame, profile: Profile, failed: Mapping[str, str] | None = None
+) -> Method2Result:
     """Score characteristic values with Method 2.
 
     Parameters
@@ -93,6 +96,9 @@ def score(table: pd.DataFrame, profile: Profile) -> Method2Result:
         ``measured`` (values in the quantity's unit).
     profile
         The validation profile.
+    failed
+        Sections that could not be simulated (id -> reason): each is an error finding,
+        so the verdict is ``incomplete``, never ``validated`` on the sections left.
 
     Returns
     -------
@@ -107,7 +113,11 @@ def score(table: pd.DataFrame, profile: Profile) -> Method2Result:
         The table lacks a required column or has rows without a zone.
     """
     rows = _check_table(table)
-    findings = design_findings(rows, profile)
+    findings = [
+        Finding("error", "section_failed", f"section {sid} could not be simulated: {reason}")
+        for sid, reason in sorted((failed or {}).items())
+    ]
+    findings += design_findings(rows, profile)
     scores = []
     for qid, q in profile.quantities.items():
         q_rows = rows[rows["quantity"] == qid]

@@ -1,0 +1,1 @@
+../../faulty/faulty_fmi2.c

@@ -1,0 +1,159 @@
+"""Fault isolation: a crashing, hanging, failing or NaN-returning FMU costs one section,
+never the run (tests/fmus/Faulty_fmi2, faults chosen per section)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from case_helpers import FAULTY_SECTIONS, make_faulty_case, temp_leftovers
+from railval.cli import app
+
+runner = CliRunner()
+TIMEOUT_S = 3.0  # the hanging section's limit in these tests [s]
+
+EXPECTED = {
+    "Z1S02": "the worker process died with signal 11 (SIGSEGV) while simulating it",
+    "Z2S02": f"no result within its timeout of {TIMEOUT_S:g} s",
+    "Z3S02": "FMI call failed, in fmi2DoStep",
+    "Z4S02": "non-finite output, variable 'y1'",
+}
+
+
+@pytest.mark.parametrize("workers", [2, 1])
+def test_faulty_sections_fail_alone_and_the_verdict_is_incomplete(
+    tmp_path: Path, workers: int, faulty_fmu: Path
+) -> None:
+    """Segfault, endless loop, FMI error and NaN in one section each: the 8 healthy
+    sections are simulated and scored, each failure is reported with its cause, the
+    verdict is incomplete with exit 3, and a dead or stopped worker is replaced (with one
+    worker, the sections after the crash still run). Bound: the hanging section costs its
+    timeout, the rest a few seconds; 60 s in all is far beyond any healthy run here."""
+    folder = make_faulty_case(tmp_path / "faulty", fmu=faulty_fmu)
+    before = temp_leftovers()
+    began = time.monotonic()
+    result = runner.invoke(
+        app,
+        ["run", str(folder), "--workers", str(workers), "--section-timeout", str(TIMEOUT_S)],
+        env={"COLUMNS": "300"},
+    )
+    elapsed = time.monotonic() - began
+    assert result.exit_code == 3, result.output
+    assert "verdict: incomplete" in result.output
+    assert "Traceback" not in result.output
+    for sid, cause in EXPECTED.items():
+        assert f"section {sid} could not be simulated: {cause}" in result.output, sid
+    assert elapsed < 60.0, elapsed
+    (run,) = list((folder / "runs").iterdir())
+    record = json.loads((run / "run.json").read_text())
+    assert record["verdict"] == "incomplete"
+    assert set(record["failed_sections"]) == set(FAULTY_SECTIONS)
+    for sid, cause in EXPECTED.items():
+        assert cause in record["failed_sections"][sid]
+    values = pd.read_parquet(run / "characteristic_values.parquet")
+    healthy = {f"Z{z}S{k:02d}" for z in range(1, 5) for k in (1, 3)}
+    assert set(values["section"]) == healthy  # the healthy sections, all of them
+    # their closed-form "measurements" equal the simulation
+    assert (values["simulated"] - values["measured"]).abs().max() < 1e-9
+    assert temp_leftovers() == before
+
+
+def test_a_healthy_faulty_case_validates_nothing_but_runs(tmp_path: Path, faulty_fmu: Path) -> None:
+    """The same case without faults: every section runs (the faults above are the
+    sections' parameter, not the case)."""
+    folder = make_faulty_case(tmp_path / "healthy", faults={}, fmu=faulty_fmu)
+    result = runner.invoke(app, ["run", str(folder), "--workers", "2", "--no-save"])
+    # only 2 of the 12 quantities are mapped: the verdict is incomplete, never a failure
+    assert result.exit_code == 1, result.output
+    assert "could not be simulated" not in result.output
+
+
+def _children(pid: int) -> set[int]:
+    """Direct children of ``pid`` (Linux /proc)."""
+    found: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            found |= {int(c) for c in (task / "children").read_text().split()}
+        except OSError:
+            pass
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _start_hanging_run(
+    tmp_path: Path, fmu: Path | None = None
+) -> tuple[subprocess.Popen[str], Path, Path, set[int]]:
+    """`railval run` (a real process, its own temporary directory) on a case whose
+    sections Z1S01 and Z2S01 hang, once its two workers are busy with them."""
+    folder = make_faulty_case(tmp_path / "case", faults={"Z1S01": 2, "Z2S01": 2}, fmu=fmu)
+    private_tmp = tmp_path / "tmp"
+    private_tmp.mkdir()
+    env = {**os.environ, "TMPDIR": str(private_tmp), "COLUMNS": "200"}
+    process = subprocess.Popen(
+        [sys.executable, "-m", "railval.cli", "run", str(folder), "--workers", "2"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    deadline = time.monotonic() + 90
+    workers: set[int] = set()
+    while time.monotonic() < deadline and process.poll() is None:
+        workers = {c for c in _children(process.pid) if _alive(c)}
+        unpacked = list(private_tmp.glob("railval-fmu-*"))
+        if len(workers) >= 2 and unpacked:
+            break
+        time.sleep(0.2)
+    assert process.poll() is None and len(workers) >= 2, "the run did not reach its workers"
+    time.sleep(1.0)  # both workers inside their (hanging) sections
+    return process, folder, private_tmp, workers
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signal_stops_a_two_worker_run_promptly_and_leaves_nothing(
+    tmp_path: Path, sig: signal.Signals, code: int, faulty_fmu: Path
+) -> None:
+    """Ctrl-C (SIGINT) or SIGTERM to a real `railval run` whose workers are stuck inside
+    the FMU's native code: it ends within 5 s (measured: 0.6 s) with 130 / 143, and leaves
+    no run folder, nothing in its temporary directory and no worker process."""
+    process, folder, private_tmp, workers = _start_hanging_run(tmp_path, faulty_fmu)
+    sent = time.monotonic()
+    process.send_signal(sig)
+    output, _ = process.communicate(timeout=30)
+    assert time.monotonic() - sent < 5.0, output
+    assert process.returncode == code, output
+    assert ("terminated" if sig == signal.SIGTERM else "interrupted") in output
+    assert "Traceback" not in output
+    assert not (folder / "runs").exists() or not any((folder / "runs").iterdir())
+    assert list(private_tmp.iterdir()) == []
+    time.sleep(0.5)
+    assert not [w for w in workers if _alive(w)]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG")
+def test_workers_die_with_a_killed_main_process(tmp_path: Path, faulty_fmu: Path) -> None:
+    """SIGKILL of railval itself (no cleanup possible): the kernel ends its workers."""
+    process, _, _, workers = _start_hanging_run(tmp_path, faulty_fmu)
+    process.kill()
+    process.communicate(timeout=30)
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not [w for w in workers if _alive(w)]
