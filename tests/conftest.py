@@ -84,3 +84,16 @@ def faulty_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The deliberately faulty test FMU (tests/fmus/faulty/faulty_fmi2.c), built once."""
     out = tmp_path_factory.mktemp("faulty")
     return build_fmu(FMU_SOURCES / "Faulty_fmi2", out / "Faulty_fmi2.fmu").fmu
+
+
+@pytest.fixture(scope="session")
+def cases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The small synthetic coach cases (tests/case_helpers.py): ``nominal`` (truth = the
+    model) and ``lubricated`` (flange friction 0.15 in the truth)."""
+    from case_helpers import make_case
+
+    base = tmp_path_factory.mktemp("cases")
+    return {
+        "nominal": make_case(base, "nominal", ""),
+        "lubricated": make_case(base, "lubricated", "mu_flange = 0.15"),
+    }

@@ -25,15 +25,6 @@ from railval.synth import synthesize_case
 runner = CliRunner()
 
 
-@pytest.fixture(scope="session")
-def cases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    base = tmp_path_factory.mktemp("cases")
-    return {
-        "nominal": make_case(base, "nominal", ""),  # truth = the model: no discrepancy
-        "lubricated": make_case(base, "lubricated", "mu_flange = 0.15"),
-    }
-
-
 @dataclass(frozen=True)
 class SharedRun:
     """The one nominal run of the session: ``railval run --workers 2`` on a copy."""

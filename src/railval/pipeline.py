@@ -141,7 +141,11 @@ def run_case(
     """Simulate, process and score a checked case (see :func:`load_and_check`)."""
     settings = settings or RunSettings()
     executor = executor or make_executor(
-        settings.workers, len(case.sections), settings.section_timeout_s
+        settings.workers,
+        len(case.sections),
+        settings.section_timeout_s,
+        scheduler=settings.scheduler,
+        dask_local=settings.dask_local,
     )
     began = time.perf_counter()
     runs, failed = execute(case, fmu_path, executor, progress)

@@ -33,6 +33,10 @@ class RunSettings:
     section_timeout_s
         Wall-clock limit of one section's run [s]; ``None``: 30 s plus 10 s per simulated
         second (:func:`railval.execution.local.section_timeout`).
+    scheduler
+        Run on the Dask cluster at this address (``tcp://HOST:PORT``).
+    dask_local
+        Run on a Dask LocalCluster of this many workers started for the run.
     """
 
     workers: int = 0
@@ -40,6 +44,8 @@ class RunSettings:
     robustness_seed: int = 0
     save: bool = True
     section_timeout_s: float | None = None
+    scheduler: str | None = None
+    dask_local: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values for JSON."""

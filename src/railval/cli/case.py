@@ -99,6 +99,18 @@ def run(
         "simulated second].",
         show_default=False,
     ),
+    scheduler: str | None = typer.Option(
+        None,
+        "--scheduler",
+        help="Run the sections on the Dask cluster at this address (tcp://HOST:PORT; "
+        "needs railval[dask]).",
+    ),
+    dask_local: int | None = typer.Option(
+        None,
+        "--dask-local",
+        min=1,
+        help="Run the sections on a Dask LocalCluster of N workers started for the run.",
+    ),
 ) -> None:
     """Simulate every section, process signals the EN 14363 way and score Method 2.
 
@@ -112,13 +124,20 @@ def run(
     Example: railval run cases/coach-demo --workers 2
     """
     with exit_on_error(), stoppable():
+        from railval.errors import InputError
         from railval.pipeline import run_case
         from railval.record import RunSettings
         from railval.runfolder import write_run_folder
 
         case, fmu_path, checked = _load_and_check(folder)
+        if scheduler is not None and dask_local is not None:
+            raise InputError("give --scheduler or --dask-local, not both")
         settings = RunSettings(
-            workers=workers, save=not no_save, section_timeout_s=section_timeout
+            workers=workers,
+            save=not no_save,
+            section_timeout_s=section_timeout,
+            scheduler=scheduler,
+            dask_local=dask_local,
         )
         with _progress() as progress:
             task = progress.add_task("simulating sections", total=len(case.sections))
@@ -260,4 +279,11 @@ def demo(
 
     Example: railval demo
     """
-    run(ROOT / "cases" / "coach-demo", workers=workers, no_save=False, section_timeout=None)
+    run(
+        ROOT / "cases" / "coach-demo",
+        workers=workers,
+        no_save=False,
+        section_timeout=None,
+        scheduler=None,
+        dask_local=None,
+    )

@@ -89,11 +89,23 @@ def failed(section: str, exc: BaseException) -> SectionOutcome:
     return SectionOutcome(section, failure=failure, reason=text, error=exc)
 
 
-def make_executor(workers: int, sections: int, timeout_s: float | None = None) -> Executor:
-    """The default executor: ``workers`` isolated local processes (0: one per core), never
-    more than ``sections``; ``timeout_s`` fixes the section timeout."""
+def make_executor(
+    workers: int,
+    sections: int,
+    timeout_s: float | None = None,
+    *,
+    scheduler: str | None = None,
+    dask_local: int | None = None,
+) -> Executor:
+    """The executor of a run: a Dask cluster when ``scheduler`` or ``dask_local`` is given,
+    else ``workers`` isolated local processes (0: one per core), never more than
+    ``sections``; ``timeout_s`` fixes the section timeout."""
     import os
 
+    if scheduler is not None or dask_local is not None:
+        from railval.execution.dask import DaskExecutor
+
+        return DaskExecutor(scheduler, dask_local, timeout_s)
     from railval.execution.local import LocalExecutor
 
     count = max(1, min(workers or os.cpu_count() or 1, sections))

@@ -1,0 +1,85 @@
+"""Executors give the same results; the Dask executor isolates faults like the local one."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from case_helpers import FAULTY_SECTIONS, make_faulty_case
+from typer.testing import CliRunner
+
+from railval.cli import app
+from railval.pipeline import load_and_check, run_case
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def dask_available() -> None:
+    """Skip (with the reason) only when distributed cannot start a cluster here."""
+    try:
+        import dask
+        import distributed
+    except ImportError as exc:
+        pytest.skip(f"dask[distributed] is not installed: {exc}")
+    try:
+        with dask.config.set({"distributed.worker.daemon": False}):
+            cluster = distributed.LocalCluster(
+                n_workers=1, threads_per_worker=1, dashboard_address=None, silence_logs=40
+            )
+        cluster.close()
+    except Exception as exc:  # any reason a local cluster cannot start on this machine
+        pytest.skip(f"distributed cannot start a LocalCluster on this machine: {exc}")
+
+
+def test_dask_local_cluster_gives_the_serial_values(
+    cases: dict[str, Path], dask_available: None
+) -> None:
+    """The nominal coach case on a 2-worker LocalCluster: characteristic values identical
+    (bit for bit) to a serial run in this process."""
+    from railval.execution.dask import DaskExecutor
+    from railval.execution.serial import SerialExecutor
+
+    case, fmu, _ = load_and_check(cases["nominal"])
+    serial = run_case(case, fmu, executor=SerialExecutor())
+    dask = run_case(case, fmu, executor=DaskExecutor(local_workers=2))
+    assert dask.executor == "dask" and serial.executor == "serial"
+    assert not dask.failed_sections
+    pd.testing.assert_frame_equal(dask.characteristic, serial.characteristic, check_exact=True)
+
+
+def test_faults_are_isolated_on_dask_too(
+    tmp_path: Path, faulty_fmu: Path, dask_available: None
+) -> None:
+    """`railval run --dask-local 2` on the faulty case: the crash, the hang, the FMI error
+    and the NaN each fail their section only, in the Dask workers' isolated children."""
+    folder = make_faulty_case(tmp_path / "faulty", fmu=faulty_fmu)
+    result = runner.invoke(
+        app,
+        ["run", str(folder), "--dask-local", "2", "--section-timeout", "3"],
+        env={"COLUMNS": "300"},
+    )
+    assert result.exit_code == 3, result.output
+    for sid, cause in {
+        "Z1S02": "the worker process died with signal 11 (SIGSEGV)",
+        "Z2S02": "no result within its timeout of 3 s",
+        "Z3S02": "FMI call failed, in fmi2DoStep",
+        "Z4S02": "non-finite output, variable 'y1'",
+    }.items():
+        assert f"section {sid} could not be simulated: {cause}" in result.output, sid
+    (run,) = list((folder / "runs").iterdir())
+    record = json.loads((run / "run.json").read_text())
+    assert record["executor"] == "dask" and record["settings"]["dask_local"] == 2
+    assert set(record["failed_sections"]) == set(FAULTY_SECTIONS)
+    values = pd.read_parquet(run / "characteristic_values.parquet")
+    assert len(set(values["section"])) == 8
+
+
+def test_scheduler_and_local_cluster_together_is_a_usage_error(cases: dict[str, Path]) -> None:
+    result = runner.invoke(
+        app, ["run", str(cases["nominal"]), "--dask-local", "2", "--scheduler", "tcp://x:1"]
+    )
+    assert result.exit_code == 2
+    assert "give --scheduler or --dask-local, not both" in result.output
