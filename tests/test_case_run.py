@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from case_helpers import ROOT, copy_of, make_case, temp_leftovers
+from case_helpers import ROOT, copy_of, temp_leftovers
 from railval.case import check_case, load_case
 from railval.cli import app
 from railval.pipeline import run_case

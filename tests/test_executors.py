@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from case_helpers import FAULTY_SECTIONS, make_faulty_case
 from typer.testing import CliRunner
 
+from case_helpers import FAULTY_SECTIONS, make_faulty_case
 from railval.cli import app
 from railval.pipeline import load_and_check, run_case
 
