@@ -465,10 +465,10 @@ def test_dead_worker_costs_its_section_only(
 
     real = railval.execution.local.simulate_section
 
-    def crashing(case: Any, section: Any, fmu: Any) -> Any:
+    def crashing(case: Any, section: Any, fmu: Any, track: Any = None) -> Any:
         if section.id == "Z2S01":
             os._exit(70)  # as a crash in the FMU's native code would end the worker
-        return real(case, section, fmu)
+        return real(case, section, fmu, track)
 
     monkeypatch.setattr(railval.execution.local, "simulate_section", crashing)
     before = temp_leftovers()

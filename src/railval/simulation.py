@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from railval.case import Case, Section, read_track
 from railval.errors import InputError
@@ -51,16 +52,19 @@ class SectionRun:
     units: dict[str, str] = field(default_factory=dict)
 
 
-def simulate_section(case: Case, section: Section, fmu: Any) -> SectionRun:
+def simulate_section(
+    case: Case, section: Section, fmu: Any, track: pd.DataFrame | None = None
+) -> SectionRun:
     """Simulate one section (lead-in included) with an open :class:`railval.fmu.Fmu`
-    and keep the section proper.
+    and keep the section proper; ``track`` (distance-indexed, as :func:`read_track`
+    gives it) when already read, else it is read from the case folder.
 
     Raises
     ------
     SimulationError
         The FMU failed (FMI error, solver failure, non-finite output).
     """
-    track = read_track(case, section)
+    track = read_track(case, section) if track is None else track
     lead_in = case.lead_in_m
     # one sample beyond the section's end, so the output grid covers all of it
     duration = (lead_in + section.length_m) / section.speed + 1.0 / case.output_rate_hz

@@ -5,11 +5,13 @@ cluster (``scheduler="tcp://HOST:PORT"``) or a :class:`distributed.LocalCluster`
 for the run (``local_workers=N``).
 
 * **The FMU travels as bytes**: the ``.fmu`` file (an unpacked folder is zipped in
-  memory) is scattered once to every worker, identified by its SHA-256; no shared file
-  system is needed.
-* **Each Dask worker keeps its FMU**: on its first section a worker unpacks the FMU into
-  its temporary directory and starts one isolated child process (the local executor's
-  worker: a fresh FMU instance per section), reused for its later sections.
+  memory) goes once to every worker in a worker plugin, identified by its SHA-256; each
+  section's track is read here and sent with the section. No shared file system is
+  needed.
+* **Each Dask worker keeps its FMU**: when the plugin is registered, every worker (and
+  any that joins later) unpacks the FMU into its temporary directory and starts one
+  isolated child process (the local executor's worker: a fresh FMU instance per
+  section), reused for all its sections; unregistering it at the end removes both.
 * **Fault isolation as locally**: the section runs in that child, so a segfault kills
   the child, not the Dask worker; a hang past the section timeout stops it; either fails
   that section alone with its reason, and the next section gets a new child.
@@ -32,12 +34,20 @@ from collections.abc import Generator, Sequence
 from pathlib import Path
 from typing import Any
 
-from railval.case import Case, Section
+import pandas as pd
+
+from railval.case import Case, Section, read_track
 from railval.errors import InputError
 from railval.execution import SectionOutcome
 from railval.execution.local import _init_worker, _outcome, _worker_task, section_timeout
 
-_ON_WORKER: dict[str, Any] = {}  # per Dask worker process: sha256 -> (package, pool)
+_ON_WORKER: dict[str, Any] = {}
+# the isolated child of a Dask worker: forked where possible (it inherits the imported
+# FMU layer, a few seconds less per worker; the child runs only railval's worker loop),
+# else spawned
+CHILD_START = (
+    "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+)  # per Dask worker process: sha256 -> (package, pool)
 
 
 def _distributed() -> Any:
@@ -61,52 +71,75 @@ def fmu_bytes(path: Path) -> bytes:
     return buffer.getvalue()
 
 
-def _runner(data: bytes, digest: str, options: dict[str, Any]) -> Any:
-    """This Dask worker's isolated child for the FMU ``digest`` (started once)."""
+def _install(data: bytes, digest: str, options: dict[str, Any]) -> None:
+    """On a Dask worker: unpack the FMU once and start its isolated child process."""
     import pebble
 
     from railval.fmu import FmuPackage
 
-    if digest not in _ON_WORKER:
-        folder = Path(tempfile.mkdtemp(prefix="railval-dask-"))
-        path = folder / f"{digest[:16]}.fmu"
-        path.write_bytes(data)
-        package = FmuPackage(path, validate=options.get("validate", True))
-        # spawn, not fork: a Dask worker runs several threads
-        pool = pebble.ProcessPool(
-            max_workers=1,
-            initializer=_init_worker,
-            initargs=(str(package.root), options),
-            context=multiprocessing.get_context("spawn"),
-        )
-        _ON_WORKER[digest] = (package, pool, folder)
-        if len(_ON_WORKER) == 1:
-            atexit.register(_close_all)
-    return _ON_WORKER[digest][1]
+    if digest in _ON_WORKER:
+        return
+    folder = Path(tempfile.mkdtemp(prefix="railval-dask-"))
+    path = folder / f"{digest[:16]}.fmu"
+    path.write_bytes(data)
+    package = FmuPackage(path, validate=options.get("validate", True))
+    pool = pebble.ProcessPool(
+        max_workers=1,
+        initializer=_init_worker,
+        initargs=(str(package.root), options),
+        context=multiprocessing.get_context(CHILD_START),
+    )
+    _ON_WORKER[digest] = (package, pool, folder)
+    if len(_ON_WORKER) == 1:
+        atexit.register(_close_all)
 
 
-def _close_all() -> None:
+def _uninstall(digest: str) -> None:
     import shutil
 
-    for package, pool, folder in _ON_WORKER.values():
+    entry = _ON_WORKER.pop(digest, None)
+    if entry is not None:
+        package, pool, folder = entry
         pool.stop()
         pool.join(timeout=5)
         package.close()
         shutil.rmtree(folder, ignore_errors=True)
-    _ON_WORKER.clear()
+
+
+def _close_all() -> None:
+    for digest in list(_ON_WORKER):
+        _uninstall(digest)
+
+
+def _plugin(data: bytes, digest: str, options: dict[str, Any]) -> Any:
+    """A Dask worker plugin that installs the FMU on every worker, present and future,
+    and removes it when the run unregisters the plugin."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class FmuPlugin(WorkerPlugin):
+        name = f"railval-fmu-{digest[:16]}"
+
+        def setup(self, worker: Any) -> None:
+            _install(data, digest, options)
+
+        def teardown(self, worker: Any) -> None:
+            _uninstall(digest)
+
+    return FmuPlugin()
 
 
 def _dask_task(
-    case: Case, section: Section, data: bytes, digest: str, limit_s: float
+    case: Case, section: Section, track: pd.DataFrame, digest: str, limit_s: float
 ) -> SectionOutcome:
     """Run on a Dask worker: one section in the worker's isolated child process."""
-    try:
-        pool = _runner(data, digest, case.fmu_options())
-    except Exception as exc:  # the FMU cannot be opened there: that section's failure
-        from railval.execution import failed
+    from railval.execution import failed
 
-        return failed(section.id, exc)
-    future = pool.schedule(_worker_task, args=(case, section), timeout=limit_s)
+    if digest not in _ON_WORKER:
+        return failed(
+            section.id, InputError("the FMU is not installed on this Dask worker (plugin)")
+        )
+    pool = _ON_WORKER[digest][1]
+    future = pool.schedule(_worker_task, args=(case, section, track), timeout=limit_s)
     return _outcome(section.id, future, limit_s)
 
 
@@ -164,31 +197,37 @@ class DaskExecutor:
                 if cluster is not None:
                     cluster.close()
                 raise InputError(f"cannot reach the Dask scheduler: {exc}") from exc
+        futures: dict[Any, str] = {}
+        plugin = _plugin(data, digest, case.fmu_options())
         try:
             if self.scheduler is not None:
                 self.workers = len(client.scheduler_info().get("workers", {}))
-            shared = client.scatter(data, broadcast=True)
+            client.register_plugin(plugin)  # every worker unpacks the FMU once
             run_id = uuid.uuid4().hex[:8]
-            futures = {
-                client.submit(
+            for s in sections:
+                track = read_track(case, s)  # read here: workers need no case folder
+                future = client.submit(
                     _dask_task,
                     case,
                     s,
-                    shared,
+                    track,
                     digest,
                     section_timeout(case, s, self.timeout_s),
                     key=f"railval-{run_id}-{s.id}",
                     pure=False,
                     retries=0,
-                ): s.id
-                for s in sections
-            }
+                )
+                futures[future] = s.id
             for future in distributed.as_completed(futures):
                 yield future.result()
         except BaseException:
-            client.cancel(list(futures) if "futures" in locals() else [])
+            client.cancel(list(futures))
             raise
         finally:
+            try:
+                client.unregister_worker_plugin(plugin.name)
+            except Exception:  # the cluster may be gone already; its workers clean up
+                pass
             client.close()
             if cluster is not None:
                 cluster.close()

@@ -84,10 +84,10 @@ def _init_worker(path: str, options: dict[str, Any]) -> None:
         _WORKER["error"] = exc  # an initializer error would only break the pool
 
 
-def _worker_task(case: Case, section: Section) -> SectionRun:
+def _worker_task(case: Case, section: Section, track: Any = None) -> SectionRun:
     if "error" in _WORKER:
         raise _WORKER["error"]
-    return simulate_section(case, section, _WORKER["fmu"])
+    return simulate_section(case, section, _WORKER["fmu"], track)
 
 
 def death_reason(exitcode: int | None) -> str:
