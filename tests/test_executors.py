@@ -83,3 +83,22 @@ def test_scheduler_and_local_cluster_together_is_a_usage_error(cases: dict[str, 
     )
     assert result.exit_code == 2
     assert "give --scheduler or --dask-local, not both" in result.output
+
+
+def test_robustness_settings_on_dask_equal_the_local_study(dask_available: None) -> None:
+    """The seeds' study split over a 2-worker LocalCluster, one setting per task: the
+    same shares, intervals and box statistics as in this process (the combinations
+    depend on the seed only)."""
+    from test_robustness import PROFILE, pool_table
+
+    from railval.execution.dask import dask_map
+    from railval.robustness import study
+
+    table = pool_table({1: 6, 2: 6, 3: 6, 4: 6}, seed=5, spread=0.8)
+    settings = [{1: k, 2: k, 3: k, 4: k} for k in (3, 4, 5)] + [{1: 5, 2: 3, 3: 3, 4: 3}]
+    options = dict(samples=20_000, seed=11, exact_limit=100_000)
+    here = study(table, PROFILE, settings, name="pool", **options)  # type: ignore[arg-type]
+    with dask_map(local_workers=2) as mapper:
+        there = study(table, PROFILE, settings, name="pool", mapper=mapper, **options)  # type: ignore[arg-type]
+    assert there.to_dict() == here.to_dict()
+    assert {s.exact for s in here.settings} == {True, False}  # both kinds compared

@@ -24,9 +24,10 @@ reported beside it (:attr:`Setting.design_errors`), not mixed into the share.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -670,8 +671,14 @@ def study(
     seed: int = 0,
     exact: bool | None = None,
     exact_limit: int = DEFAULT_EXACT_LIMIT,
+    mapper: Callable[[Callable[[Any], Setting], list[Any]], Iterable[Setting]] | None = None,
 ) -> Study:
     """Run :func:`run_setting` for every setting on one case's characteristic values.
+
+    ``mapper(function, jobs)`` runs the settings elsewhere, e.g. one per Dask worker
+    (:func:`railval.execution.dask.dask_map`); results are identical wherever they run
+    (the combinations depend on the seed only). Default: here, one after the other, each
+    setting on all cores.
 
     ``full_margin`` is 1 minus the largest normalised value of the full pool (Method 2 on
     every section of the pool, i.e. without the sections left out): negative when it
@@ -684,18 +691,11 @@ def study(
     largest = max(
         (max(q.normalised_mean, q.normalised_std) for q in full.quantities), default=math.nan
     )
-    results = tuple(
-        run_setting(
-            pool,
-            setting,
-            samples=samples,
-            seed=seed,
-            exact=exact,
-            exact_limit=exact_limit,
-            design_errors=selection_design(pool, profile, setting),
-        )
-        for setting in settings
+    jobs = [(dict(setting), selection_design(pool, profile, setting)) for setting in settings]
+    run = functools.partial(
+        _run_job, pool, samples=samples, seed=seed, exact=exact, exact_limit=exact_limit
     )
+    results = tuple(mapper(run, jobs) if mapper is not None else map(run, jobs))
     return Study(
         name=name,
         quantities=pool.quantities,
@@ -705,6 +705,11 @@ def study(
         settings=results,
         excluded=pool.excluded,
     )
+
+
+def _run_job(pool: Pool, job: tuple[dict[int, int], list[str]], **options: Any) -> Setting:
+    setting, design_errors = job
+    return run_setting(pool, setting, design_errors=design_errors, **options)
 
 
 def balanced_setting(pool: Pool, k: int | None = None) -> dict[int, int]:

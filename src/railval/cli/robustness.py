@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 from typing import Any
@@ -80,6 +81,18 @@ def robustness(
         None, "--plot", help="Draw box plots of the normalised values (PNG or SVG file)."
     ),
     json_out: Path | None = typer.Option(None, "--json", help="Write the results as JSON."),
+    scheduler: str | None = typer.Option(
+        None,
+        "--scheduler",
+        help="Run the settings on the Dask cluster at this address (tcp://HOST:PORT; "
+        "needs railval[dask]).",
+    ),
+    dask_local: int | None = typer.Option(
+        None,
+        "--dask-local",
+        min=1,
+        help="Run the settings on a Dask LocalCluster of N workers started here.",
+    ),
 ) -> None:
     """How often does the Method 2 verdict hold over combinations of the sections?
 
@@ -90,10 +103,15 @@ def robustness(
 
     Example: railval robustness cases/coach-demo --per-zone 2,3 --zone 1=3
     """
-    with exit_on_error():
+    with exit_on_error(), contextlib.ExitStack() as stack:
         from railval.robustness import study
         from railval.runfolder import characteristic_values
 
+        mapper = None
+        if scheduler is not None or dask_local is not None:
+            from railval.execution.dask import dask_map
+
+            mapper = stack.enter_context(dask_map(scheduler, dask_local))
         studies = []
         for path in runs:
             name, table, profile = characteristic_values(path)
@@ -108,6 +126,7 @@ def robustness(
                     seed=seed,
                     exact=True if exact else None,
                     exact_limit=exact_limit,
+                    mapper=mapper,
                 )
             )
         if json_out is not None:

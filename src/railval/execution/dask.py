@@ -24,13 +24,14 @@ setting (``docs/scale-out.md``).
 from __future__ import annotations
 
 import atexit
+import contextlib
 import hashlib
 import io
 import multiprocessing
 import tempfile
 import uuid
 import zipfile
-from collections.abc import Generator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -233,4 +234,49 @@ class DaskExecutor:
                 cluster.close()
 
 
-__all__ = ["DaskExecutor", "fmu_bytes"]
+@contextlib.contextmanager
+def dask_map(
+    scheduler: str | None = None, local_workers: int | None = None
+) -> Iterator[Callable[[Callable[[Any], Any], list[Any]], list[Any]]]:
+    """A ``mapper(function, items)`` that runs each item on a Dask cluster (an existing
+    one at ``scheduler``, or a LocalCluster of ``local_workers`` started here), e.g. the
+    settings of a robustness study (:func:`railval.robustness.study`)."""
+    distributed = _distributed()
+    import dask
+
+    if (scheduler is None) == (local_workers is None):
+        raise InputError("give either a Dask scheduler address or a local worker count")
+    cluster = None
+    with dask.config.set({"distributed.worker.daemon": False}):
+        try:
+            if scheduler is None:
+                cluster = distributed.LocalCluster(
+                    n_workers=local_workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=40,
+                )
+            client = distributed.Client(cluster or scheduler, timeout=30)
+        except OSError as exc:
+            if cluster is not None:
+                cluster.close()
+            raise InputError(f"cannot reach the Dask scheduler: {exc}") from exc
+
+    def mapper(function: Callable[[Any], Any], items: list[Any]) -> list[Any]:
+        futures = client.map(function, items, pure=False)
+        try:
+            return list(client.gather(futures))
+        except BaseException:
+            client.cancel(futures)
+            raise
+
+    try:
+        yield mapper
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+__all__ = ["DaskExecutor", "dask_map", "fmu_bytes"]
