@@ -151,3 +151,15 @@ def make_faulty_case(
             )
     pd.DataFrame(rows).to_csv(folder / "sections.csv", index=False)
     return folder
+
+
+def outputs(run: Path) -> Path:
+    """A run bag's outputs folder."""
+    return run / "data" / "outputs"
+
+
+def record_of(run: Path) -> dict:  # type: ignore[type-arg]
+    """A run bag's run record (``data/provenance.json``, key ``record``)."""
+    import json
+
+    return json.loads((run / "data" / "provenance.json").read_text())["record"]

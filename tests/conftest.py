@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from railval.fmu import build_fmu
@@ -97,3 +100,35 @@ def cases(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         "nominal": make_case(base, "nominal", ""),
         "lubricated": make_case(base, "lubricated", "mu_flange = 0.15"),
     }
+
+
+@dataclass(frozen=True)
+class SharedRun:
+    """The one nominal run of the session: ``railval run --workers 2`` on a copy."""
+
+    folder: Path
+    run: Path
+    output: str
+    exit_code: int
+    values: pd.DataFrame
+    leftovers_before: set[Path]
+    leftovers_after: set[Path]
+
+
+@pytest.fixture(scope="session")
+def nominal_run(cases: dict[str, Path]) -> SharedRun:
+    folder = cases["nominal"].parent / "shared-run"
+    shutil.copytree(cases["nominal"], folder)
+    from case_helpers import outputs, temp_leftovers
+
+    before = temp_leftovers()
+    from typer.testing import CliRunner
+
+    from railval.cli import app
+
+    result = CliRunner().invoke(app, ["run", str(folder), "--workers", "2"], env={"COLUMNS": "200"})
+    after = temp_leftovers()
+    runs = list((folder / "runs").iterdir()) if (folder / "runs").is_dir() else []
+    assert len(runs) == 1, result.output
+    values = pd.read_parquet(outputs(runs[0]) / "characteristic_values.parquet")
+    return SharedRun(folder, runs[0], result.output, result.exit_code, values, before, after)

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +12,8 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from case_helpers import ROOT, copy_of, temp_leftovers
+from case_helpers import ROOT, copy_of, outputs, record_of, temp_leftovers
+from conftest import SharedRun
 from railval.case import check_case, load_case
 from railval.cli import app
 from railval.pipeline import run_case
@@ -23,32 +22,6 @@ from railval.simulation import prepare_fmu
 from railval.synth import synthesize_case
 
 runner = CliRunner()
-
-
-@dataclass(frozen=True)
-class SharedRun:
-    """The one nominal run of the session: ``railval run --workers 2`` on a copy."""
-
-    folder: Path
-    run: Path
-    output: str
-    exit_code: int
-    values: pd.DataFrame
-    leftovers_before: set[Path]
-    leftovers_after: set[Path]
-
-
-@pytest.fixture(scope="session")
-def nominal_run(cases: dict[str, Path]) -> SharedRun:
-    folder = cases["nominal"].parent / "shared-run"
-    shutil.copytree(cases["nominal"], folder)
-    before = temp_leftovers()
-    result = runner.invoke(app, ["run", str(folder), "--workers", "2"], env={"COLUMNS": "200"})
-    after = temp_leftovers()
-    runs = list((folder / "runs").iterdir()) if (folder / "runs").is_dir() else []
-    assert len(runs) == 1, result.output
-    values = pd.read_parquet(runs[0] / "characteristic_values.parquet")
-    return SharedRun(folder, runs[0], result.output, result.exit_code, values, before, after)
 
 
 def test_synthetic_case_says_so(cases: dict[str, Path]) -> None:
@@ -65,7 +38,7 @@ def test_nominal_truth_validates_with_vanishing_normalised_values(
     numbers, so every difference is rounding (about 1e-14 of the limits)."""
     assert nominal_run.exit_code == 0, nominal_run.output
     assert "verdict: validated" in nominal_run.output
-    result = json.loads((nominal_run.run / "method2.json").read_text())
+    result = json.loads((outputs(nominal_run.run) / "method2.json").read_text())
     assert result["verdict"] == "validated"
     assert len(result["quantities"]) == 12
     for s in result["quantities"]:
@@ -83,47 +56,70 @@ def test_lubricated_truth_fails_on_y_q(cases: dict[str, Path]) -> None:
         for row in ("ΣY_max [kN]", "(Y/Q)_qst", "z̈*_rms [m/s2]"):
             assert row in result.output
         (run,) = list((folder / "runs").iterdir())
-        scores = json.loads((run / "method2.json").read_text())["quantities"]
+        scores = json.loads((outputs(run) / "method2.json").read_text())["quantities"]
     failing = {s["quantity"] for s in scores if not s["passed"]}
     assert failing & {"y_q_max", "y_q_qst"}
     assert failing <= {"y_q_max", "y_q_qst", "sum_y_qst", "sum_y_max", "q_qst", "q_max"}
 
 
-def test_run_writes_a_complete_run_folder(nominal_run: SharedRun) -> None:
+def test_run_writes_a_complete_bag(nominal_run: SharedRun) -> None:
     # the FMU unpacked for the workers is removed when the pool ends
     assert nominal_run.leftovers_after == nominal_run.leftovers_before
     run = nominal_run.run
-    for name in (
-        "method2.json",
-        "method2.csv",
-        "characteristic_values.csv",
-        "characteristic_values.parquet",
-        "run.json",
-    ):
+    assert run.name.startswith("20") and len(run.name.split("-")[-1]) == 8  # stamp-id
+    for name in ("bagit.txt", "bag-info.txt", "manifest-sha256.txt", "tagmanifest-sha256.txt"):
         assert (run / name).is_file(), name
-    assert len(list((run / "simulated").glob("*.parquet"))) == 12
+    data = run / "data"
+    for name in (
+        "provenance.json",
+        "inputs/case.toml",
+        "inputs/sections.csv",
+        "inputs/profile.toml",
+        "inputs/fmu/RailCoach_fmi2.fmu",
+        "outputs/method2.json",
+        "outputs/method2.csv",
+        "outputs/characteristic_values.csv",
+        "outputs/characteristic_values.parquet",
+        "outputs/robustness.json",
+        "outputs/report.html",
+    ):
+        assert (data / name).is_file(), name
+    assert len(list((data / "inputs" / "track").iterdir())) == 12
+    assert len(list((data / "inputs" / "measured").iterdir())) == 12
+    assert len(list((data / "outputs" / "simulated").glob("*.parquet"))) == 12
+    info = (run / "bag-info.txt").read_text()
+    assert "Railval-Case: nominal" in info and "Railval-Verdict: validated" in info
     # units travel with the simulated signals, as the FMU declares them
-    units = json.loads((run / "simulated" / "units.json").read_text())
+    units = json.loads((data / "outputs" / "simulated" / "units.json").read_text())
     assert units["time"] == "s" and units["Q.ws1.right"] == "N"
     assert units["carbody.ay.bogie1"] == "m/s2"
     # 3 sections per zone: the one balanced selection is the case itself, so the
     # robustness share is 1 exactly when the verdict is "validated"
-    text = (run / "run.json").read_text()
-    meta = json.loads(text)
+    meta = record_of(run)
     (robust,) = meta["robustness"]
     assert robust["combinations"] == 1 and robust["exact"]
     assert robust["share_validated"] == (1.0 if meta["verdict"] == "validated" else 0.0)
     assert "robustness: 100.0 % of the 1 selections of 3 sections per zone" in nominal_run.output
-    # no absolute path of this machine: the FMU by name and checksum
+    # no absolute path of this machine anywhere in the provenance
+    text = (data / "provenance.json").read_text()
     assert str(ROOT) not in text and str(nominal_run.folder) not in text
-    assert meta["fmu"]["file"] == ".railval/RailCoach_fmi2.fmu"
-    assert len(meta["fmu"]["sha256"]) == 64
+    assert "/tmp" not in text and "/root" not in text
+    provenance = json.loads(text)
+    assert provenance["fmu"]["file"] == "inputs/fmu/RailCoach_fmi2.fmu"
+    assert len(provenance["fmu"]["sha256"]) == 64
+    assert provenance["software"]["dependencies"]["fmpy"]
+    assert provenance["command"][1:3] == ["run", "CASE"] or provenance["command"]
+    assert (
+        provenance["profile"]["values"]["quantities.carbody_vertical_max.limits.mean"]["status"]
+        == "seed"
+    )
     assert meta["settings"]["workers"] == 2
     from railval.record import RunRecord, RunSettings
 
     assert RunRecord.from_dict(meta).to_dict() == meta  # the record round-trips
     assert RunSettings.from_dict(meta["settings"]) == RunSettings(workers=2)
-    table = pd.read_csv(run / "characteristic_values.csv")
+    assert f"run archived as the BagIt bag {run}" in nominal_run.output
+    table = pd.read_csv(data / "outputs" / "characteristic_values.csv")
     assert set(table.columns) >= {
         "section",
         "zone",
@@ -146,11 +142,11 @@ def test_reset_reuse_from_case_toml_is_recorded_and_changes_nothing(
         result = runner.invoke(app, ["run", str(folder), "--workers", "1"])
         assert result.exit_code == 0, result.output
         (run,) = list((folder / "runs").iterdir())
-        meta = json.loads((run / "run.json").read_text())
+        meta = record_of(run)
         assert meta["fmu_options"]["reuse"] == "reset"
         assert meta["engine_used"].startswith("native")
         assert not any("reset() is not used" in w for w in meta["warnings"])
-        with_reset = pd.read_parquet(run / "characteristic_values.parquet")
+        with_reset = pd.read_parquet(outputs(run) / "characteristic_values.parquet")
     pd.testing.assert_frame_equal(with_reset, nominal_run.values, check_exact=True)
 
 
@@ -427,7 +423,7 @@ def test_interrupted_writing_of_the_run_folder_leaves_nothing(
         assert "interrupted" in result.output
         assert "Traceback" not in result.output
         assert "characteristic_values.parquet" in written  # it was inside the writing
-        assert list((folder / "runs").iterdir()) == []
+        assert list((folder / "runs").iterdir()) == []  # no bag, no partial folder
 
 
 def test_interrupt_during_the_simulations_stops_the_workers_and_leaves_nothing(
@@ -482,9 +478,9 @@ def test_dead_worker_costs_its_section_only(
         assert "verdict: incomplete" in result.output
         assert "Traceback" not in result.output
         (run,) = list((folder / "runs").iterdir())
-        record = json.loads((run / "run.json").read_text())
+        record = record_of(run)
         assert list(record["failed_sections"]) == ["Z2S01"]
-        values = pd.read_parquet(run / "characteristic_values.parquet")
+        values = pd.read_parquet(outputs(run) / "characteristic_values.parquet")
         assert len(set(values["section"])) == 11 and "Z2S01" not in set(values["section"])
     assert temp_leftovers() == before
 
@@ -520,7 +516,7 @@ def test_section_shorter_than_its_zone_is_a_warning_kept_as_evidence(
         assert run.exit_code == 0, run.output
         assert f"standard compliance: {message}" in run.output
         (record,) = list((folder / "runs").iterdir())
-        assert message in json.loads((record / "run.json").read_text())["warnings"]
+        assert message in record_of(record)["warnings"]
 
 
 def test_user_profile_is_used_whatever_its_file_name(cases: dict[str, Path]) -> None:

@@ -358,6 +358,10 @@ def test_every_help_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
         "case",
         "run",
         "robustness",
+        "verify",
+        "reproduce",
+        "report",
+        "pack",
         "demo",
         "limits",
     )
@@ -368,5 +372,10 @@ def test_every_help_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
     )
     assert len(ranked) >= 10, ranked
     for example in ranked:
+        if "runs/RUN" in example:  # RUN stands for a run folder's name: the newest one
+            newest = sorted(
+                p for p in (tmp_path / "cases" / "coach-demo" / "runs").iterdir() if p.is_dir()
+            )[-1]
+            example = example.replace("runs/RUN", f"runs/{newest.name}")
         result = runner.invoke(app, shlex.split(example)[1:], env={"COLUMNS": "120"})
         assert result.exit_code == 0, (example, result.output)

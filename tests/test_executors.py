@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from case_helpers import FAULTY_SECTIONS, make_faulty_case
+from case_helpers import FAULTY_SECTIONS, make_faulty_case, outputs, record_of
 from railval.cli import app
 from railval.pipeline import load_and_check, run_case
 
@@ -70,10 +69,10 @@ def test_faults_are_isolated_on_dask_too(
     }.items():
         assert f"section {sid} could not be simulated: {cause}" in result.output, sid
     (run,) = list((folder / "runs").iterdir())
-    record = json.loads((run / "run.json").read_text())
+    record = record_of(run)
     assert record["executor"] == "dask" and record["settings"]["dask_local"] == 2
     assert set(record["failed_sections"]) == set(FAULTY_SECTIONS)
-    values = pd.read_parquet(run / "characteristic_values.parquet")
+    values = pd.read_parquet(outputs(run) / "characteristic_values.parquet")
     assert len(set(values["section"])) == 8
 
 
@@ -89,10 +88,9 @@ def test_robustness_settings_on_dask_equal_the_local_study(dask_available: None)
     """The seeds' study split over a 2-worker LocalCluster, one setting per task: the
     same shares, intervals and box statistics as in this process (the combinations
     depend on the seed only)."""
-    from test_robustness import PROFILE, pool_table
-
     from railval.execution.dask import dask_map
     from railval.robustness import study
+    from test_robustness import PROFILE, pool_table
 
     table = pool_table({1: 6, 2: 6, 3: 6, 4: 6}, seed=5, spread=0.8)
     settings = [{1: k, 2: k, 3: k, 4: k} for k in (3, 4, 5)] + [{1: 5, 2: 3, 3: 3, 4: 3}]

@@ -3,7 +3,6 @@ never the run (tests/fmus/Faulty_fmi2, faults chosen per section)."""
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -15,7 +14,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from case_helpers import FAULTY_SECTIONS, make_faulty_case, temp_leftovers
+from case_helpers import FAULTY_SECTIONS, make_faulty_case, outputs, record_of, temp_leftovers
 from railval.cli import app
 
 runner = CliRunner()
@@ -54,12 +53,12 @@ def test_faulty_sections_fail_alone_and_the_verdict_is_incomplete(
         assert f"section {sid} could not be simulated: {cause}" in result.output, sid
     assert elapsed < 60.0, elapsed
     (run,) = list((folder / "runs").iterdir())
-    record = json.loads((run / "run.json").read_text())
+    record = record_of(run)
     assert record["verdict"] == "incomplete"
     assert set(record["failed_sections"]) == set(FAULTY_SECTIONS)
     for sid, cause in EXPECTED.items():
         assert cause in record["failed_sections"][sid]
-    values = pd.read_parquet(run / "characteristic_values.parquet")
+    values = pd.read_parquet(outputs(run) / "characteristic_values.parquet")
     healthy = {f"Z{z}S{k:02d}" for z in range(1, 5) for k in (1, 3)}
     assert set(values["section"]) == healthy  # the healthy sections, all of them
     # their closed-form "measurements" equal the simulation

@@ -13,7 +13,7 @@ import copy
 import math
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -195,6 +195,14 @@ class Profile:
     zones: Mapping[int, Zone]
     quantities: Mapping[str, Quantity]
     rules: Mapping[str, Rule]
+    tree: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def to_toml(self) -> str:
+        """The effective profile (shipped values merged with the user's) as one TOML file
+        that loads to the same values, statuses and sources."""
+        import tomli_w
+
+        return tomli_w.dumps(dict(self.tree))
 
     def all_values(self) -> dict[str, Sourced]:
         """Every sourced value by dotted name (``quantities.q_max.limits.mean``, ...)."""
@@ -455,6 +463,7 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
         zones=dict(sorted(zones.items())),
         quantities=quantities,
         rules=rules,
+        tree=copy.deepcopy(dict(tree)),
     )
 
 

@@ -1,20 +1,14 @@
-"""Run folders (``CASE/runs/<UTC timestamp>/``): writing a run's results, reading them back.
+"""Run folders (``CASE/runs/<UTC timestamp>-<id>/``): the run record, and reading runs back.
 
-A run folder is written under a temporary name beside its final one and renamed when
-complete (:func:`railval.io.atomic_directory`), so that an interrupted or failed run
-leaves nothing behind::
-
-    run.json                        the RunRecord (railval.record)
-    characteristic_values.csv/.parquet
-    method2.json, method2.csv
-    simulated/<section>.parquet     FMU outputs over the section proper (time [s])
-    simulated/units.json            unit of every simulated column, as the FMU declares it
+Each run folder is a BagIt bag written by :mod:`railval.evidence` (layout there and in
+``docs/evidence.md``); its ``data/provenance.json`` holds the :class:`RunRecord` under
+``record``. Run folders of the flat layout written before (``run.json`` and the outputs
+at the top) are still read.
 """
 
 from __future__ import annotations
 
 import json
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -22,7 +16,6 @@ import pandas as pd
 
 from railval import __version__
 from railval.errors import InputError
-from railval.io import atomic_directory
 from railval.profile import Profile, load_profile
 from railval.record import RunRecord, relative_name, sha256
 
@@ -56,7 +49,7 @@ def run_record(result: RunResult, stamp: str) -> RunRecord:
         profile_origin=origin,
         provisional_limits=list(result.method2.provisional_limits),
         verdict=result.method2.verdict,
-        robustness=[_robustness(r) for r in result.robustness],
+        robustness=[robustness_dict(r) for r in result.robustness],
         warnings=list(result.warnings),
         failed_sections=dict(result.failed_sections),
         executor=result.executor,
@@ -66,7 +59,7 @@ def run_record(result: RunResult, stamp: str) -> RunRecord:
     )
 
 
-def _robustness(r: Any) -> dict[str, Any]:
+def robustness_dict(r: Any) -> dict[str, Any]:
     return {
         "per_zone": r.per_zone,
         "combinations": r.combinations,
@@ -78,37 +71,29 @@ def _robustness(r: Any) -> dict[str, Any]:
     }
 
 
-def write_run_folder(result: RunResult) -> Path:
-    """Write the run's results into a new ``CASE/runs/<UTC timestamp>``, atomically;
+def write_run_folder(
+    result: RunResult, *, command: list[str] | None = None, zip_copy: bool = False
+) -> Path:
+    """Archive the run as a new BagIt bag in ``CASE/runs/`` (:func:`railval.evidence.write_bag`);
     an earlier run folder is never touched."""
-    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S%fZ")
-    target = result.case.root / "runs" / stamp
-    with atomic_directory(target) as partial:
-        (partial / "simulated").mkdir()
-        result.characteristic.to_csv(partial / "characteristic_values.csv", index=False)
-        result.characteristic.to_parquet(partial / VALUES, index=False)
-        for sid, frame in result.simulated.items():
-            frame.to_parquet(partial / "simulated" / f"{sid}.parquet")
-        units = {"time": "s"} | {
-            c: result.units.get(c, "") for f in result.simulated.values() for c in f.columns
-        }
-        (partial / "simulated" / "units.json").write_text(
-            json.dumps(units, indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
-        )
-        result.method2.to_json(partial / "method2.json")
-        result.method2.to_csv(partial / "method2.csv")
-        record = run_record(result, stamp)
-        (partial / "run.json").write_text(
-            json.dumps(record.to_dict(), indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
-        )
-    result.folder = target
-    return target
+    from railval.evidence import write_bag
+
+    return write_bag(result, command=command, zip_copy=zip_copy)
+
+
+def values_file(run: Path) -> Path:
+    """A run folder's characteristic values (a bag's ``data/outputs/``, or the flat
+    layout of runs written before railval archived bags)."""
+    bagged = run / "data" / "outputs" / VALUES
+    return bagged if bagged.is_file() else run / VALUES
 
 
 def newest_run(case_folder: Path) -> Path:
-    """The newest complete run folder of a case (names are UTC time stamps)."""
+    """The newest complete run folder of a case (names start with UTC time stamps)."""
     runs = sorted(
-        p for p in (case_folder / "runs").glob("*") if p.is_dir() and (p / VALUES).is_file()
+        p
+        for p in (case_folder / "runs").glob("*")
+        if p.is_dir() and not p.name.startswith(".") and values_file(p).is_file()
     )
     if not runs:
         raise InputError(
@@ -132,18 +117,24 @@ def characteristic_values(path: str | Path) -> tuple[str, pd.DataFrame, Profile]
     if not path.is_dir():
         raise InputError("no such run or case folder", path=path)
     run = newest_run(path) if (path / "case.toml").is_file() else path
-    if not (run / VALUES).is_file():
+    if not values_file(run).is_file():
         raise InputError(f"not a run folder: {VALUES} is missing", path=run)
+    bagged = (run / "data" / "provenance.json").is_file()
     try:
-        table = pd.read_parquet(run / VALUES)
-        meta = json.loads((run / "run.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
+        table = pd.read_parquet(values_file(run))
+        if bagged:
+            meta = json.loads((run / "data" / "provenance.json").read_text(encoding="utf-8"))
+            meta = meta["record"]
+        else:
+            meta = json.loads((run / "run.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, KeyError) as exc:
         raise InputError(f"cannot read the run folder: {exc}", path=run) from exc
-    case_folder = run.parent.parent
-    if (case_folder / "case.toml").is_file():
+    if bagged:  # the effective profile the run used, archived with it
+        profile = load_profile(run / "data" / "inputs" / "profile.toml")
+    elif (run.parent.parent / "case.toml").is_file():
         from railval.case import load_case
 
-        profile = load_case(case_folder).profile
+        profile = load_case(run.parent.parent).profile
     else:
         profile = load_profile(base=str(meta.get("profile", "en14363-2016-method2")))
     return str(meta.get("case", run.name)), table, profile

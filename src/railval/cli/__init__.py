@@ -19,6 +19,7 @@ import typer
 
 from railval import __version__
 from railval.cli import case as case_commands
+from railval.cli import evidence as evidence_commands
 from railval.cli import fmu as fmu_commands
 from railval.cli.common import CONTEXT, VERBOSITY, ExitCode, console, internal_error
 from railval.cli.limits import limits
@@ -44,6 +45,10 @@ app.command("run")(case_commands.run)
 app.command("synth")(case_commands.synth)
 app.command("demo")(case_commands.demo)
 app.command("robustness")(robustness)
+app.command("verify")(evidence_commands.verify)
+app.command("reproduce")(evidence_commands.reproduce)
+app.command("report")(evidence_commands.report)
+app.command("pack")(evidence_commands.pack)
 
 
 def _version(value: bool) -> None:

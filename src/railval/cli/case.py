@@ -91,6 +91,9 @@ def run(
         show_default=False,
     ),
     no_save: bool = typer.Option(False, "--no-save", help="Do not write a run folder."),
+    zip_copy: bool = typer.Option(
+        False, "--zip", help="Also write a single-file copy RUN.zip of the run's bag."
+    ),
     section_timeout: float | None = typer.Option(
         None,
         "--section-timeout",
@@ -149,7 +152,7 @@ def run(
                 check=checked,
             )
         if settings.save:
-            write_run_folder(result)
+            write_run_folder(result, zip_copy=zip_copy)
     render(result)
     if result.failed_sections:
         raise typer.Exit(ExitCode.SIMULATION_ERROR)
@@ -243,7 +246,12 @@ def render(result) -> None:  # type: ignore[no-untyped-def]
         f"processing {t['processing_s']:.2f} s, scoring {t['scoring_s']:.3f} s)"
     )
     if result.folder is not None:
-        console.print(f"results in [bold]{escape(str(result.folder))}[/]")
+        console.print(f"run archived as the BagIt bag [bold]{escape(str(result.folder))}[/]")
+        report = result.folder / "data" / "outputs" / "report.html"
+        console.print(f"report: [bold]{escape(str(report))}[/]")
+        zipped = result.folder.with_name(result.folder.name + ".zip")
+        if zipped.is_file():
+            console.print(f"single-file copy: [bold]{escape(str(zipped))}[/]")
 
 
 def synth(
@@ -283,6 +291,7 @@ def demo(
         ROOT / "cases" / "coach-demo",
         workers=workers,
         no_save=False,
+        zip_copy=False,
         section_timeout=None,
         scheduler=None,
         dask_local=None,

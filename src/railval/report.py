@@ -1,0 +1,262 @@
+"""The run report: one self-contained HTML file (no external resources, plots embedded
+as PNG), rendered with Jinja2 from a run's archived inputs and outputs.
+
+:func:`write_report` reads a bag's payload folder (``inputs/``, ``outputs/``,
+``provenance.json``), so it works on a run being archived and on any archived run
+(``railval report RUN``).
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import math
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from railval.io import write_text_atomic
+
+SYMBOL_LIMIT = 20.0  # largest normalised value drawn in the bar chart
+
+
+def _png(fig: Any, tight: bool = True) -> str:
+    buffer = io.BytesIO()
+    # a fixed layout for the many-axes section figures: a tight bounding box costs seconds
+    fig.savefig(buffer, format="png", dpi=60, bbox_inches="tight" if tight else None)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def _bar_chart(quantities: list[dict[str, Any]]) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    labels = [q["symbol"] for q in quantities]
+    means = [min(abs(q["normalised_mean"]), SYMBOL_LIMIT) for q in quantities]
+    stds = [min(q["normalised_std"], SYMBOL_LIMIT) for q in quantities]
+    x = np.arange(len(labels))
+    fig, ax = plt.subplots(figsize=(11, 3.8))
+    ax.bar(x - 0.2, means, 0.4, label="|mean| / limit")
+    ax.bar(x + 0.2, stds, 0.4, label="std / limit")
+    ax.axhline(1.0, color="#b00020", linewidth=1.5, label="validation limit")
+    ax.set_xticks(x, labels, rotation=30, ha="right")
+    ax.set_ylabel("normalised value [-]")
+    ax.legend(loc="upper right")
+    ax.set_title("Normalised mean and standard deviation per quantity (validated: all <= 1)")
+    return _png(fig)
+
+
+def _section_plot(
+    sid: str,
+    simulated: pd.DataFrame,
+    measured: pd.DataFrame,
+    signals: dict[str, dict[str, Any]],
+) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(signals)
+    # at most about 1500 points a line: a picture of the signals, not their data (which
+    # the bag holds)
+    simulated = simulated.iloc[:: max(1, len(simulated) // 1500)]
+    measured = measured.iloc[:: max(1, len(measured) // 1500)]
+    cols = 3
+    rows = max(1, math.ceil(len(names) / cols))
+    # shared time axes and few ticks: drawing tick labels is most of the time it takes
+    fig, axes = plt.subplots(rows, cols, figsize=(12, 2.1 * rows), squeeze=False, sharex=True)
+    for ax, sid_signal in zip(axes.flat, names, strict=False):
+        spec = signals[sid_signal]
+        sim = spec["sign"] * simulated[spec["fmu_output"]]
+        if spec.get("fmu_divide_by"):
+            sim = sim / simulated[spec["fmu_divide_by"]]
+        ax.plot(simulated.index, sim, linewidth=0.8, label="simulated")
+        if spec["measured_column"] in measured.columns:
+            ax.plot(
+                measured.index,
+                measured[spec["measured_column"]],
+                linewidth=0.8,
+                alpha=0.8,
+                label="measured",
+            )
+        ax.set_title(f"{sid_signal} [{spec['fmu_unit']}]", fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.locator_params(axis="y", nbins=3)
+        ax.locator_params(axis="x", nbins=5)
+    for ax in list(axes.flat)[len(names) :]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(f"section {sid}: simulated and measured (time from the section start [s])")
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.06, top=0.9, hspace=0.55, wspace=0.25)
+    return _png(fig, tight=False)
+
+
+def _box_plot(root: Path, table: pd.DataFrame, profile: Any) -> str | None:
+    from railval.robustness import balanced_setting, build_pool, study
+    from railval.robustness_plot import box_plots
+
+    try:
+        pool = build_pool(table, profile)
+        if min(pool.sizes, default=0) < 1:
+            return None
+        result = study(table, profile, [balanced_setting(pool)], name="run", samples=20_000)
+    except Exception:  # the study needs a usable pool; the report goes on without it
+        return None
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="railval-report-") as tmp:
+        path = box_plots([result], Path(tmp) / "box.png")
+        return base64.b64encode(path.read_bytes()).decode("ascii")
+
+
+def _fixed(x: float | None, decimals: int) -> str:
+    """``x`` with ``decimals`` decimals, without "-0.000"; "-" when missing."""
+    if x is None:
+        return "-"
+    text = f"{x:.{decimals}f}"
+    return text.lstrip("-") if float(text) == 0 else text
+
+
+def render_report(root: Path) -> str:
+    """The report's HTML for a bag's payload folder ``root`` (a run's ``data/``)."""
+    import tomllib
+
+    from jinja2 import Environment, select_autoescape
+
+    from railval.case.model import data_file
+    from railval.case.read import read_table
+    from railval.profile import load_profile
+
+    provenance = json.loads((root / "provenance.json").read_text(encoding="utf-8"))
+    record = provenance["record"]
+    outputs, inputs = root / "outputs", root / "inputs"
+    method2 = json.loads((outputs / "method2.json").read_text(encoding="utf-8"))
+    table = pd.read_parquet(outputs / "characteristic_values.parquet")
+    config = tomllib.loads((inputs / "case.toml").read_text(encoding="utf-8"))
+    profile = load_profile(inputs / "profile.toml")
+    sections = pd.read_csv(inputs / "sections.csv", dtype={"id": str})
+    failed = record.get("failed_sections", {})
+    quantities = []
+    for q in method2["quantities"]:
+        decimals = max(0, 2 - math.floor(math.log10(q["limit_std"]))) if q["limit_std"] else 3
+        quantities.append(
+            {
+                "label": q["symbol"]
+                if q["unit"] in ("", "-", "1")
+                else f"{q['symbol']} [{q['unit']}]",
+                "symbol": q["symbol"],
+                "n": q["n"],
+                "mean": _fixed(q["mean"], decimals),
+                "std": _fixed(q["std"], decimals),
+                "limit_mean": f"{q['limit_mean']:g}",
+                "limit_std": f"{q['limit_std']:g}",
+                "normalised_mean": f"{q['normalised_mean']:.2f}",
+                "normalised_std": f"{q['normalised_std']:.2f}",
+                "ok_mean": abs(q["normalised_mean"]) <= 1,
+                "ok_std": q["normalised_std"] <= 1,
+                "normalised_mean_raw": q["normalised_mean"],
+                "status": q["limit_status"],
+            }
+        )
+    bar_png = _bar_chart(
+        [
+            {
+                "symbol": q["symbol"],
+                "normalised_mean": q["normalised_mean_raw"] or 0.0,
+                "normalised_std": float(q["normalised_std"]),
+            }
+            for q in quantities
+        ]
+    )
+    signals = config.get("signals", {})
+    plots = []
+    for _, row in sections.iterrows():
+        sid = str(row["id"])
+        sim_file = outputs / "simulated" / f"{sid}.parquet"
+        if not sim_file.is_file():
+            continue
+        measured_path = data_file(inputs / "measured", sid)
+        measured = (
+            read_table(measured_path, "time_s")
+            if measured_path.suffix in (".csv", ".parquet")
+            else pd.DataFrame()
+        )
+        specs = {
+            k: {
+                "fmu_output": v["fmu_output"],
+                "fmu_divide_by": v.get("fmu_divide_by"),
+                "sign": float(v.get("sign", 1.0)),
+                "measured_column": v["measured_column"],
+                "fmu_unit": v["fmu_unit"],
+            }
+            for k, v in signals.items()
+        }
+        plots.append(
+            {
+                "id": sid,
+                "zone": int(row["zone"]),
+                "png": _section_plot(sid, pd.read_parquet(sim_file), measured, specs),
+            }
+        )
+    robustness_file = outputs / "robustness.json"
+    robust = json.loads(robustness_file.read_text()) if robustness_file.is_file() else []
+    lines = [
+        f"{100 * r['share_validated']:.1f} % of the {r['combinations']:,} selections of "
+        f"{'/'.join(str(v) for v in r['per_zone'].values())} sections per zone validate"
+        + (" (all enumerated)" if r["exact"] else f" ({r['evaluated']:,} sampled)")
+        for r in robust
+    ]
+    zones = []
+    for zone in sorted(set(sections["zone"])):
+        ids = [str(i) for i in sections.loc[sections["zone"] == zone, "id"]]
+        zones.append(
+            {"zone": int(zone), "sections": len(ids), "failed": sum(i in failed for i in ids)}
+        )
+    env = Environment(autoescape=select_autoescape(default=True, default_for_string=True))
+    template = env.from_string(
+        resources.files("railval.templates").joinpath("report.html.j2").read_text("utf-8")
+    )
+    provisional = [
+        profile.quantities[q].symbol
+        for q in record.get("provisional_limits", [])
+        if q in profile.quantities
+    ]
+    return template.render(
+        record=record,
+        software=provenance["software"],
+        fmu=provenance["fmu"],
+        profile=provenance["profile"],
+        command=" ".join(provenance.get("command", [])),
+        started=provenance.get("started_utc", ""),
+        ended=provenance.get("ended_utc", ""),
+        warnings=provenance.get("warnings", []),
+        synthetic=provenance.get("synthetic", False),
+        provisional=provisional,
+        provisional_values=len(profile.provisional_values()),
+        all_values=len(profile.all_values()),
+        verdict_class=record["verdict"].replace(" ", "-"),
+        quantities=quantities,
+        bar_png=bar_png,
+        zones=zones,
+        findings=[f for f in method2.get("findings", []) if f["severity"] != "notice"],
+        sections=plots,
+        robustness=lines,
+        box_png=_box_plot(root, table, profile) if lines else None,
+        failed=failed,
+    )
+
+
+def write_report(root: Path, out: Path) -> Path:
+    """Render the report of the payload folder ``root`` into ``out`` (atomically)."""
+    write_text_atomic(render_report(root), out)
+    return out
