@@ -16,20 +16,23 @@ import os
 import time
 from pathlib import Path
 
-from rich.console import Console
-from rich.table import Table
-
-from railval.execution.dask import DaskExecutor
-from railval.execution.local import LocalExecutor
-from railval.execution.serial import SerialExecutor
-from railval.pipeline import load_and_check, run_case
-from railval.synth import synthesize_case
+# railval is imported inside main(): Dask's worker processes start by importing this
+# script (multiprocessing's spawn), and should pay no more than the `railval` command does
 
 ROOT = Path(__file__).parents[1]
 CASE = ROOT / "build" / "bench-executors" / "coach-de-ch"
 
 
 def main() -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    from railval.execution.dask import DaskExecutor
+    from railval.execution.local import LocalExecutor
+    from railval.execution.serial import SerialExecutor
+    from railval.pipeline import load_and_check, run_case
+    from railval.synth import synthesize_case
+
     parser = argparse.ArgumentParser()
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()

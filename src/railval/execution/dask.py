@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import dataclasses
 import hashlib
 import io
 import multiprocessing
@@ -130,18 +131,28 @@ def _plugin(data: bytes, digest: str, options: dict[str, Any]) -> Any:
 
 
 def _dask_task(
-    case: Case, section: Section, track: pd.DataFrame, digest: str, limit_s: float
-) -> SectionOutcome:
-    """Run on a Dask worker: one section in the worker's isolated child process."""
+    case: Case, batch: list[tuple[Section, pd.DataFrame, float]], digest: str
+) -> list[SectionOutcome]:
+    """Run on a Dask worker: a few sections (with their tracks and timeouts), each in the
+    worker's isolated child process, one after the other."""
     from railval.execution import failed
 
     if digest not in _ON_WORKER:
-        return failed(
-            section.id, InputError("the FMU is not installed on this Dask worker (plugin)")
-        )
+        missing = InputError("the FMU is not installed on this Dask worker (plugin)")
+        return [failed(section.id, missing) for section, _, _ in batch]
     pool = _ON_WORKER[digest][1]
-    future = pool.schedule(_worker_task, args=(case, section, track), timeout=limit_s)
-    return _outcome(section.id, future, limit_s)
+    outcomes = []
+    for section, track, limit_s in batch:
+        future = pool.schedule(_worker_task, args=(case, section, track), timeout=limit_s)
+        outcomes.append(_outcome(section.id, future, limit_s))
+    return outcomes
+
+
+def batches(count: int, workers: int) -> int:
+    """Sections per Dask task: about four tasks per worker, at most 8 sections a task
+    (each task costs the scheduler and the transfers some tens of ms; fewer, larger tasks
+    leave more of a small machine's cores to the simulations)."""
+    return max(1, min(8, count // max(1, 4 * workers)))
 
 
 class DaskExecutor:
@@ -204,23 +215,29 @@ class DaskExecutor:
             if self.scheduler is not None:
                 self.workers = len(client.scheduler_info().get("workers", {}))
             client.register_plugin(plugin)  # every worker unpacks the FMU once
+            # the configuration once to every worker (without the section list, which a
+            # section's run does not need), each section's track with the section
+            shared = client.scatter(dataclasses.replace(case, sections=()), broadcast=True)
             run_id = uuid.uuid4().hex[:8]
-            for s in sections:
-                track = read_track(case, s)  # read here: workers need no case folder
+            size = batches(len(sections), max(1, self.workers))
+            for start in range(0, len(sections), size):
+                batch = [
+                    # each track read here: workers need no case folder
+                    (s, read_track(case, s), section_timeout(case, s, self.timeout_s))
+                    for s in sections[start : start + size]
+                ]
                 future = client.submit(
                     _dask_task,
-                    case,
-                    s,
-                    track,
+                    shared,
+                    batch,
                     digest,
-                    section_timeout(case, s, self.timeout_s),
-                    key=f"railval-{run_id}-{s.id}",
+                    key=f"railval-{run_id}-{batch[0][0].id}",
                     pure=False,
                     retries=0,
                 )
-                futures[future] = s.id
+                futures[future] = batch[0][0].id
             for future in distributed.as_completed(futures):
-                yield future.result()
+                yield from future.result()
         except BaseException:
             client.cancel(list(futures))
             raise
