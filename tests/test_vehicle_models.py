@@ -127,6 +127,47 @@ def test_steady_curve_balances_uncompensated_acceleration(vehicle_fmus: Vehicles
     assert inner == pytest.approx(q0 * (1 - shift), rel=0.2)
 
 
+def test_lateral_accelerometer_in_a_steady_curve_reads_a_q_plus_g_phi(
+    vehicle_fmus: Vehicles,
+) -> None:
+    """R 600 m, cant 150 mm, deficiency 130 mm: the carbody rolls outward (left side up,
+    positive roll) and a body-fixed accelerometer reads the track plane's uncompensated
+    acceleration plus the gravity its tilted lateral axis picks up: a_q + g_n phi (specific
+    force along the body's y axis; a_q and g_n from speed, radius and cant alone)."""
+    path = vehicle_fmus[("RailCoach", "fmi2")]
+    speed, channels = curve(600.0, 150.0, 130.0)
+    inputs = track_inputs(speed, 20.0, COACH_OFFSETS, channels, dt=0.01)
+    rolls = ["carbody.roll", "bogie1.roll", "bogie2.roll"]
+    signals = run(path, inputs, {"speed": speed}, 20.0, states=rolls)
+    s = signals[signals.index > 18.0].mean()  # steady curving: last 2 s
+    cant = np.arcsin(150.0 / 1500.0)
+    a_q = uncompensated(speed, 600.0, 150.0)
+    g_n = G * np.cos(cant) + speed**2 / 600.0 * np.sin(cant)
+    phi = s["carbody.roll"]
+    assert phi > 5e-3  # outward, about 11.6 mrad
+    for name in ("carbody.ay.bogie1", "carbody.ay.bogie2"):
+        assert s[name] == pytest.approx(a_q + g_n * phi, rel=0.01), name
+    for name, bogie in (("bogie1.ay.ws1", "bogie1"), ("bogie2.ay.ws4", "bogie2")):
+        assert s[name] == pytest.approx(a_q + g_n * s[f"{bogie}.roll"], rel=0.01), name
+
+
+def test_left_rail_high_as_cant_or_as_cross_level_reads_the_same(vehicle_fmus: Vehicles) -> None:
+    """15 mm left rail high on straight track, once as cant (the track plane tilted) and
+    once as cross level (the rails tilted in a level track plane): the same vehicle on the
+    same rails, so the same lateral reading: positive (left up tilts gravity to +y), about
+    g (15/1500 + the suspension's lean)."""
+    path = vehicle_fmus[("RailCoach", "fmi2")]
+    speed = 10.0
+    readings = []
+    for channel, value in (("cant", -np.arcsin(15.0 / 1500.0)), ("cross_level", 0.015)):
+        inputs = track_inputs(speed, 20.0, COACH_OFFSETS, {channel: ramp(value, 10.0, 40.0)})
+        s = run(path, inputs, {"speed": speed}, 20.0, dt=0.01)
+        readings.append(float(s[s.index > 18.0]["carbody.ay.bogie1"].mean()))
+    as_cant, as_cross_level = readings
+    assert as_cant > G * 0.01 and as_cross_level > G * 0.01
+    assert as_cant == pytest.approx(as_cross_level, rel=0.03)
+
+
 def test_free_yawing_wheelset_finds_the_pure_rolling_line(vehicle_fmus: Vehicles) -> None:
     """With the primary yaw restraint nearly removed (primary_kx 10 kN/m), at balanced cant
     and low speed, a wheelset curves radially on its pure-rolling line y0 = r0 l0 / (λ R)
@@ -325,9 +366,9 @@ def test_accelerometers_measure_the_floor_and_frame_points(vehicle_fmus: Vehicle
         "carbody.ay.bogie1": second_derivative(
             s["carbody.y"] + s["carbody.yaw"] * dx - s["carbody.roll"] * pz
         )
-        - G * s["carbody.roll"].to_numpy()[keep],
+        + G * s["carbody.roll"].to_numpy()[keep],
         "bogie1.ay.ws1": second_derivative(s["bogie1.y"] + s["bogie1.yaw"] * p["wheelbase_semi"])
-        - G * s["bogie1.roll"].to_numpy()[keep],
+        + G * s["bogie1.roll"].to_numpy()[keep],
     }
     for name, reference in expected.items():
         measured = s[name].to_numpy()[keep]

@@ -428,7 +428,11 @@ void model_evaluate(RvInstance *m)
     D_VEL(BEND) = f.bend / v->bend_mass - 2.0 * P(BEND_ZETA) * v->bend_omega * eta_d
                   - v->bend_omega * v->bend_omega * eta;
 
-    /* accelerometers */
+    /* accelerometers: specific force along the body's own axes. Roll is right-handed
+     * about x (forward), y left, z up: a body rolled by phi (left side up) tilts its
+     * lateral axis so that gravity adds +g_n sin(phi) to the lateral reading, on top of the
+     * uncompensated acceleration of the track plane (a_q + g_n phi; outward roll in a
+     * left-hand curve raises the reading) */
     {
         double acc[NB][ND];
         for (b = 0; b < NB; b++)
@@ -441,7 +445,7 @@ void model_evaluate(RvInstance *m)
             double pz = P(H_FLOOR) - v->h_cb; /* floor relative to the carbody CoG */
             double shape = P(BEND_ON) > 0.5 ? P(BEND_SHAPE) : 0.0;
             m->r[b == 0 ? VR_OUT_AY_CB1 : VR_OUT_AY_CB2] =
-                acc[CB][DY] + acc[CB][DYAW] * dx - acc[CB][DROLL] * pz + aq[CB] - gn[CB] * q[CB][DROLL];
+                acc[CB][DY] + acc[CB][DYAW] * dx - acc[CB][DROLL] * pz + aq[CB] + gn[CB] * q[CB][DROLL];
             m->r[b == 0 ? VR_OUT_AZ_CB1 : VR_OUT_AZ_CB2] =
                 acc[CB][DZ] - acc[CB][DPITCH] * dx + shape * D_VEL(BEND) + (gn[CB] - G_ACC);
         }
@@ -449,7 +453,7 @@ void model_evaluate(RvInstance *m)
             int bb = w < 2 ? B1 : B2;
             double dx = v->x[W1 + w] - v->x[bb];
             static const int out[4] = {VR_OUT_AY_B1W1, VR_OUT_AY_B1W2, VR_OUT_AY_B2W3, VR_OUT_AY_B2W4};
-            m->r[out[w]] = acc[bb][DY] + acc[bb][DYAW] * dx + aq[bb] - gn[bb] * q[bb][DROLL];
+            m->r[out[w]] = acc[bb][DY] + acc[bb][DYAW] * dx + aq[bb] + gn[bb] * q[bb][DROLL];
         }
     }
 }
