@@ -133,9 +133,10 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
         "# The section-selection study on railval's own cases",
         "",
         "Written by `uv run python docs/robustness_study.py` (rerun it to reproduce every",
-        "figure: synthesising and simulating the six pools of 100 sections takes about half",
-        "an hour on a 2-core machine, once, as they are kept in `build/robustness-study/`;",
-        f"the study itself took {seconds / 60:.1f} min in this run). **The measurements",
+        "figure: synthesising and simulating the six pools of 100 sections took 11.5 min",
+        "on a 2-core machine (--force), once, as they are kept in `build/robustness-study/`;",
+        f"this run of the script took {seconds / 60:.1f} min with the pools kept from an "
+        "earlier one). **The measurements",
         "are synthetic**: each pool is a virtual on-track test of the same example FMU in a",
         '"truth" configuration (the recipes in `cases/recipes/` say how the truth differs),',
         "not DynoTRAIN data. Validation limits are railval's provisional ones except",
