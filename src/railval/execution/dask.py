@@ -187,28 +187,20 @@ class DaskExecutor:
     ) -> Generator[SectionOutcome, None, None]:
         """Yield one outcome per section, in completion order."""
         distributed = _distributed()
-        import dask
-
         data = fmu_bytes(fmu_path)
         digest = hashlib.sha256(data).hexdigest()
-        cluster = None
-        with dask.config.set({"distributed.worker.daemon": False}):
-            try:
-                if self.scheduler is None:
-                    cluster = distributed.LocalCluster(
-                        n_workers=self.workers,
-                        threads_per_worker=1,
-                        processes=True,
-                        dashboard_address=None,
-                        silence_logs=40,  # logging.ERROR
-                    )
-                    client = distributed.Client(cluster)
-                else:
-                    client = distributed.Client(self.scheduler, timeout=30)
-            except OSError as exc:
-                if cluster is not None:
-                    cluster.close()
-                raise InputError(f"cannot reach the Dask scheduler: {exc}") from exc
+        with connect(self.scheduler, self.workers if self.scheduler is None else None) as client:
+            yield from self._run(client, distributed, case, data, digest, sections)
+
+    def _run(
+        self,
+        client: Any,
+        distributed: Any,
+        case: Case,
+        data: bytes,
+        digest: str,
+        sections: Sequence[Section],
+    ) -> Generator[SectionOutcome, None, None]:
         futures: dict[Any, str] = {}
         plugin = _plugin(data, digest, case.fmu_options())
         try:
@@ -246,9 +238,6 @@ class DaskExecutor:
                 client.unregister_worker_plugin(plugin.name)
             except Exception:  # the cluster may be gone already; its workers clean up
                 pass
-            client.close()
-            if cluster is not None:
-                cluster.close()
 
 
 @contextlib.contextmanager
@@ -258,6 +247,24 @@ def dask_map(
     """A ``mapper(function, items)`` that runs each item on a Dask cluster (an existing
     one at ``scheduler``, or a LocalCluster of ``local_workers`` started here), e.g. the
     settings of a robustness study (:func:`railval.robustness.study`)."""
+    with connect(scheduler, local_workers) as client:
+
+        def mapper(function: Callable[[Any], Any], items: list[Any]) -> list[Any]:
+            futures = client.map(function, items, pure=False)
+            try:
+                return list(client.gather(futures))
+            except BaseException:
+                client.cancel(futures)
+                raise
+
+        yield mapper
+
+
+@contextlib.contextmanager
+def connect(scheduler: str | None, local_workers: int | None) -> Iterator[Any]:
+    """A Dask client of the cluster at ``scheduler``, or of a LocalCluster of
+    ``local_workers`` single-threaded worker processes started here (and closed after);
+    workers may start child processes (railval isolates each section in one)."""
     distributed = _distributed()
     import dask
 
@@ -272,28 +279,19 @@ def dask_map(
                     threads_per_worker=1,
                     processes=True,
                     dashboard_address=None,
-                    silence_logs=40,
+                    silence_logs=40,  # logging.ERROR
                 )
             client = distributed.Client(cluster or scheduler, timeout=30)
         except OSError as exc:
             if cluster is not None:
                 cluster.close()
             raise InputError(f"cannot reach the Dask scheduler: {exc}") from exc
-
-    def mapper(function: Callable[[Any], Any], items: list[Any]) -> list[Any]:
-        futures = client.map(function, items, pure=False)
-        try:
-            return list(client.gather(futures))
-        except BaseException:
-            client.cancel(futures)
-            raise
-
     try:
-        yield mapper
+        yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
 
 
-__all__ = ["DaskExecutor", "dask_map", "fmu_bytes"]
+__all__ = ["DaskExecutor", "connect", "dask_map", "fmu_bytes"]
