@@ -60,7 +60,8 @@ def make_case(base: Path, name: str, truth: str) -> Path:
 
 
 def temp_leftovers() -> set[Path]:
-    """railval's folders in the temporary directory (extracted FMUs, builds)."""
+    """railval's folders in the temporary directory (extracted FMUs, builds). Tests
+    compare what is new after a run: another session's folders may come and go."""
     return set(Path(tempfile.gettempdir()).glob("railval-*"))
 
 

@@ -64,7 +64,7 @@ def test_lubricated_truth_fails_on_y_q(cases: dict[str, Path]) -> None:
 
 def test_run_writes_a_complete_bag(nominal_run: SharedRun) -> None:
     # the FMU unpacked for the workers is removed when the pool ends
-    assert nominal_run.leftovers_after == nominal_run.leftovers_before
+    assert not nominal_run.leftovers_after - nominal_run.leftovers_before  # nothing new
     run = nominal_run.run
     assert run.name.startswith("20") and len(run.name.split("-")[-1]) == 8  # stamp-id
     for name in ("bagit.txt", "bag-info.txt", "manifest-sha256.txt", "tagmanifest-sha256.txt"):
@@ -447,7 +447,7 @@ def test_interrupt_during_the_simulations_stops_the_workers_and_leaves_nothing(
         assert result.exit_code == 130, result.output
         assert "Traceback" not in result.output
         assert not (folder / "runs").exists()
-    assert temp_leftovers() == before
+    assert not temp_leftovers() - before  # nothing new (other sessions may remove theirs)
 
 
 def test_dead_worker_costs_its_section_only(
@@ -482,7 +482,7 @@ def test_dead_worker_costs_its_section_only(
         assert list(record["failed_sections"]) == ["Z2S01"]
         values = pd.read_parquet(outputs(run) / "characteristic_values.parquet")
         assert len(set(values["section"])) == 11 and "Z2S01" not in set(values["section"])
-    assert temp_leftovers() == before
+    assert not temp_leftovers() - before  # nothing new (other sessions may remove theirs)
 
 
 def test_fmu_larger_than_the_extraction_limit_is_refused(
@@ -496,7 +496,7 @@ def test_fmu_larger_than_the_extraction_limit_is_refused(
             assert result.exit_code == 2, result.output
             assert "more than railval unpacks (0.01 MiB; set RAILVAL_FMU_MAX_MB" in result.output
         assert not (folder / "runs").exists()
-    assert temp_leftovers() == before
+    assert not temp_leftovers() - before  # nothing new (other sessions may remove theirs)
 
 
 def test_section_shorter_than_its_zone_is_a_warning_kept_as_evidence(

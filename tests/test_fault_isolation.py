@@ -63,7 +63,7 @@ def test_faulty_sections_fail_alone_and_the_verdict_is_incomplete(
     assert set(values["section"]) == healthy  # the healthy sections, all of them
     # their closed-form "measurements" equal the simulation
     assert (values["simulated"] - values["measured"]).abs().max() < 1e-9
-    assert temp_leftovers() == before
+    assert not temp_leftovers() - before  # nothing new (other sessions may remove theirs)
 
 
 def test_a_healthy_faulty_case_validates_nothing_but_runs(tmp_path: Path, faulty_fmu: Path) -> None:
