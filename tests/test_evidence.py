@@ -193,3 +193,16 @@ def test_reproduce_on_the_demo_case_is_identical(tmp_path: Path) -> None:
     result = runner.invoke(app, ["reproduce", str(bag), "--workers", "2"])
     assert result.exit_code == 0, result.output
     assert "reproduced: identical" in result.output
+
+
+def test_a_zip_beyond_the_unpacking_limit_is_refused(
+    bag: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """verify and reproduce unpack a zip only within limits, checked before writing."""
+    assert runner.invoke(app, ["pack", str(bag)]).exit_code == 0
+    zipped = bag.with_name(bag.name + ".zip")
+    monkeypatch.setenv("RAILVAL_BAG_MAX_MB", "0.01")
+    for command in ("verify", "reproduce"):
+        result = runner.invoke(app, [command, str(zipped)])
+        assert result.exit_code == 2, result.output
+        assert "more than railval unpacks (0.01 MiB; set RAILVAL_BAG_MAX_MB" in result.output

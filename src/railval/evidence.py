@@ -331,9 +331,17 @@ def verify(path: str | Path) -> Verification:
     return result
 
 
+BAG_MAX_MB = 16384.0  # default limit on a bag zip's unpacked size [MiB]
+BAG_MAX_FILES = 1_000_000  # and on its number of files
+
+
 def unzip(archive: Path, into: Path) -> Path:
-    """Unpack a bag's zip (members confined to ``into``); returns the bag folder."""
+    """Unpack a bag's zip (members confined to ``into``, within 16 GiB and a million
+    files: ``RAILVAL_BAG_MAX_MB`` / ``RAILVAL_BAG_MAX_FILES``); returns the bag folder."""
+    from railval.io import check_zip_limits
+
     with zipfile.ZipFile(archive) as z:
+        check_zip_limits(z, archive, "bag", BAG_MAX_MB, BAG_MAX_FILES)
         names = z.namelist()
         tops = {n.split("/", 1)[0] for n in names}
         for member in names:

@@ -141,6 +141,42 @@ def write_text_atomic(text: str, path: str | Path) -> None:
         handle.write(text)
 
 
+def check_zip_limits(
+    archive: Any, path: Path, kind: str, default_mb: float, default_files: int
+) -> None:
+    """Refuse, before anything is written, a zip archive that would unpack to more than
+    ``default_mb`` MiB or ``default_files`` files; the environment variables
+    ``RAILVAL_<KIND>_MAX_MB`` and ``RAILVAL_<KIND>_MAX_FILES`` override the limits.
+
+    Raises
+    ------
+    InputError
+        Over a limit (naming the limit, the variable and the largest member).
+    """
+    name = kind.upper()
+    try:
+        mb = float(os.environ.get(f"RAILVAL_{name}_MAX_MB", default_mb))
+        files = int(os.environ.get(f"RAILVAL_{name}_MAX_FILES", default_files))
+    except ValueError as exc:
+        raise InputError(f"RAILVAL_{name}_MAX_MB / RAILVAL_{name}_MAX_FILES: {exc}") from exc
+    members = archive.infolist()
+    total = sum(m.file_size for m in members)
+    if len(members) > files:
+        raise InputError(
+            f"the archive holds {len(members)} files, more than railval unpacks "
+            f"({files}; set RAILVAL_{name}_MAX_FILES to allow more)",
+            path=path,
+        )
+    if total > mb * 2**20:
+        largest = max(members, key=lambda m: m.file_size)
+        raise InputError(
+            f"the archive would unpack to {total / 2**20:.1f} MiB, more than railval "
+            f"unpacks ({mb:g} MiB; set RAILVAL_{name}_MAX_MB to allow more); largest member "
+            f"'{largest.filename}' ({largest.file_size / 2**20:.1f} MiB)",
+            path=path,
+        )
+
+
 def json_safe(value: Any) -> Any:
     """``value`` with non-finite floats as ``None`` and keys as strings, for JSON."""
     if isinstance(value, float):

@@ -8,7 +8,6 @@ temporary folder on :meth:`close`.
 from __future__ import annotations
 
 import logging
-import os
 import re
 import shutil
 import sys
@@ -20,7 +19,7 @@ from typing import Any
 import fmpy
 from fmpy.model_description import read_model_description
 
-from railval.errors import FmuError
+from railval.errors import FmuError, InputError
 from railval.fmu.description import INTERFACES, FmuDescription, Interface, describe
 
 log = logging.getLogger(__name__)
@@ -237,35 +236,13 @@ MAX_EXTRACTED_MB = 1024.0  # default limit on an FMU's unpacked size [MiB]
 MAX_EXTRACTED_FILES = 20_000  # default limit on an FMU's number of files
 
 
-def extraction_limits() -> tuple[float, int]:
-    """The limits on what railval unpacks from one FMU: total size [MiB] and number of
-    files; environment variables ``RAILVAL_FMU_MAX_MB`` and ``RAILVAL_FMU_MAX_FILES``
-    override the defaults (1024 MiB, 20 000 files)."""
-    try:
-        mb = float(os.environ.get("RAILVAL_FMU_MAX_MB", MAX_EXTRACTED_MB))
-        files = int(os.environ.get("RAILVAL_FMU_MAX_FILES", MAX_EXTRACTED_FILES))
-    except ValueError as exc:
-        raise FmuError(f"RAILVAL_FMU_MAX_MB / RAILVAL_FMU_MAX_FILES: {exc}") from exc
-    return mb, files
-
-
 def _check_limits(archive: zipfile.ZipFile, path: Path) -> None:
-    """Refuse, before writing anything, an archive that would unpack to more than the
-    limits (a zip bomb, or an FMU with far more than a model in it)."""
-    mb, files = extraction_limits()
-    members = archive.infolist()
-    total = sum(m.file_size for m in members)
-    if len(members) > files:
-        raise FmuError(
-            f"the archive holds {len(members)} files, more than railval unpacks "
-            f"({files}; set RAILVAL_FMU_MAX_FILES to allow more)",
-            path=path,
-        )
-    if total > mb * 2**20:
-        largest = max(members, key=lambda m: m.file_size)
-        raise FmuError(
-            f"the archive would unpack to {total / 2**20:.1f} MiB, more than railval "
-            f"unpacks ({mb:g} MiB; set RAILVAL_FMU_MAX_MB to allow more); largest member "
-            f"'{largest.filename}' ({largest.file_size / 2**20:.1f} MiB)",
-            path=path,
-        )
+    """Refuse, before writing anything, an FMU that would unpack to more than 1024 MiB or
+    20 000 files (``RAILVAL_FMU_MAX_MB`` / ``RAILVAL_FMU_MAX_FILES`` raise the limits):
+    a zip bomb, or an FMU with far more than a model in it."""
+    from railval.io import check_zip_limits
+
+    try:
+        check_zip_limits(archive, path, "FMU", MAX_EXTRACTED_MB, MAX_EXTRACTED_FILES)
+    except InputError as exc:
+        raise FmuError(exc.message, path=path) from exc
