@@ -156,3 +156,19 @@ def test_workers_die_with_a_killed_main_process(tmp_path: Path, faulty_fmu: Path
     while time.monotonic() < deadline and any(_alive(w) for w in workers):
         time.sleep(0.1)
     assert not [w for w in workers if _alive(w)]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_second_ctrl_c_kills_at_once(tmp_path: Path, faulty_fmu: Path) -> None:
+    """Two Ctrl-C in a row: the first starts the clean stop, the second takes the default
+    action at once (killed by SIGINT), and the workers die with railval."""
+    process, _, _, workers = _start_hanging_run(tmp_path, faulty_fmu)
+    process.send_signal(signal.SIGINT)
+    time.sleep(0.01)
+    process.send_signal(signal.SIGINT)
+    process.communicate(timeout=30)
+    assert process.returncode == -signal.SIGINT  # killed, not the clean 130 (about 0.6 s)
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not [w for w in workers if _alive(w)]
