@@ -21,7 +21,6 @@ bag's own inputs again and compares.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import platform
@@ -40,6 +39,8 @@ from typing import TYPE_CHECKING, Any
 from railval import __version__
 from railval.errors import InputError
 from railval.io import atomic_directory, json_safe
+from railval.record import sha256
+from railval.runfolder import values_file
 
 if TYPE_CHECKING:
     from railval.pipeline import RunResult
@@ -47,7 +48,6 @@ if TYPE_CHECKING:
 MANIFEST = "manifest-sha256.txt"
 TAG_MANIFEST = "tagmanifest-sha256.txt"
 PROVENANCE = "data/provenance.json"
-VALUES = "data/outputs/characteristic_values.parquet"
 
 
 # -- writing ---------------------------------------------------------------------------
@@ -277,11 +277,6 @@ class Verification:
         return not self.problems and self.bagit_error is None
 
 
-def _sha256(path: Path) -> str:
-    with path.open("rb") as handle:
-        return hashlib.file_digest(handle, "sha256").hexdigest()
-
-
 def _manifest(path: Path) -> dict[str, str]:
     entries: dict[str, str] = {}
     for line in path.read_text(encoding="utf-8").splitlines():
@@ -316,7 +311,7 @@ def verify(path: str | Path) -> Verification:
         file = path / name
         if not file.is_file():
             result.problems.append(f"missing: {name}")
-        elif _sha256(file) != digest:
+        elif sha256(file) != digest:
             result.problems.append(f"modified: {name} (SHA-256 differs from the manifest)")
     present = {p.relative_to(path).as_posix() for p in (path / "data").rglob("*") if p.is_file()}
     for name in sorted(present - set(listed)):
@@ -400,7 +395,7 @@ def reproduce(path: str | Path, workers: int = 0) -> Reproduction:
         (case_dir / "case.toml").write_text(tomli_w.dumps(config), encoding="utf-8")
         provenance = json.loads((bag / PROVENANCE).read_text(encoding="utf-8"))
         record = provenance["record"]
-        archived = pd.read_parquet(bag / VALUES)
+        archived = pd.read_parquet(values_file(bag))
         case, fmu, checked = load_and_check(case_dir)
         settings = RunSettings.from_dict(record.get("settings", {}))
         settings = RunSettings(

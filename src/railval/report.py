@@ -101,7 +101,7 @@ def _section_plot(
     return _png(fig, tight=False)
 
 
-def _box_plot(root: Path, table: pd.DataFrame, profile: Any) -> str | None:
+def _box_plot(table: pd.DataFrame, profile: Any) -> str | None:
     from railval.robustness import balanced_setting, build_pool, study
     from railval.robustness_plot import box_plots
 
@@ -251,7 +251,7 @@ def render_report(root: Path) -> str:
         findings=[f for f in method2.get("findings", []) if f["severity"] != "notice"],
         sections=plots,
         robustness=lines,
-        box_png=_box_plot(root, table, profile) if lines else None,
+        box_png=_box_plot(table, profile) if lines else None,
         failed=failed,
     )
 
