@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -117,3 +119,49 @@ def test_dask_batches_cover_every_section_and_end_one_by_one(count: int, workers
     assert sum(sizes) == count and all(1 <= size <= 4 for size in sizes)
     assert len(sizes) >= min(count, 16 * workers)
     assert sizes[-min(count, 4 * workers) :] == [1] * min(count, 4 * workers)
+
+
+def test_dask_local_run_logs_as_verbose_as_railval(
+    tmp_path: Path, faulty_fmu: Path, dask_available: None
+) -> None:
+    """`railval run --dask-local 2` prints none of Dask's INFO records (some 60 lines of
+    cluster start-up and shut-down before); with -v they are there, as asked."""
+    folder = make_faulty_case(tmp_path / "healthy", faults={}, fmu=faulty_fmu)
+    printed = {}
+    for verbose in ([], ["-v"]):
+        command = [sys.executable, "-m", "railval.cli", *verbose, "run", str(folder)]
+        done = subprocess.run(
+            [*command, "--dask-local", "2", "--no-save"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            check=False,
+        )
+        # 2 of the 12 quantities mapped: not validated, exit 1 (as with the local pool)
+        assert done.returncode == 1, done.stdout + done.stderr
+        printed[bool(verbose)] = done.stdout + done.stderr
+    assert "distributed" not in printed[False], printed[False]
+    assert "INFO distributed.scheduler" in printed[True]
+
+
+@pytest.mark.parametrize("dispatch_only", [True, False])
+def test_local_cluster_listens_on_this_machine_only(
+    dispatch_only: bool, dask_available: None
+) -> None:
+    """railval's LocalCluster opens no dashboard, and the HTTP servers Dask starts anyway
+    (health, metrics, info pages) listen on the loopback interface only, never on the
+    machine's network address (before: the scheduler's on 0.0.0.0:8787)."""
+    import psutil
+
+    from railval.execution.dask import connect
+
+    with connect(None, 2, dispatch_only=dispatch_only):
+        processes = [psutil.Process(), *psutil.Process().children(recursive=True)]
+        listening = [
+            c.laddr
+            for p in processes
+            for c in p.net_connections(kind="inet")
+            if c.status == psutil.CONN_LISTEN
+        ]
+    assert listening
+    assert all(address.ip in ("127.0.0.1", "::1") for address in listening), listening

@@ -76,6 +76,34 @@ def test_a_healthy_faulty_case_validates_nothing_but_runs(tmp_path: Path, faulty
     assert "could not be simulated" not in result.output
 
 
+def test_first_run_on_a_fresh_machine_compiles_outside_the_section_timeouts(
+    tmp_path: Path, faulty_fmu: Path
+) -> None:
+    """A fresh install has no numba cache: the native engine's loop then compiles for
+    seconds (cs_loop 4.7 s measured on 2 cores). That happens before the workers start,
+    so on the faulty case with a 3 s section timeout only the 4 faulty sections fail.
+    (Before, the first section of every worker compiled inside its timeout: all 12
+    sections timed out, each replacement worker compiling again.)"""
+    folder = make_faulty_case(tmp_path / "faulty", fmu=faulty_fmu)
+    cache = tmp_path / "numba-cache"  # empty: numba compiles, as on a fresh machine
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), "COLUMNS": "300"}
+    command = [sys.executable, "-m", "railval.cli", "run", str(folder), "--workers", "2"]
+    done = subprocess.run(
+        [*command, "--section-timeout", str(TIMEOUT_S), "--no-save"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    output = done.stdout + done.stderr
+    assert done.returncode == 3, output
+    for sid, cause in EXPECTED.items():
+        assert f"section {sid} could not be simulated: {cause}" in output, sid
+    assert output.count("could not be simulated") == len(EXPECTED), output
+    assert any(cache.rglob("*cs_loop*.nbi")), "the run did not compile into the fresh cache"
+
+
 def _children(pid: int) -> set[int]:
     """Direct children of ``pid`` (Linux /proc)."""
     found: set[int] = set()

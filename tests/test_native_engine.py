@@ -242,3 +242,27 @@ def test_fmu_asking_to_terminate_is_a_simulation_error(
         # the same FMU runs to the end when it does not ask
         s = fmu.simulate(stop_time=1.0, output_interval=0.01).signals
     assert s.index[-1] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("interface", INTERFACES)
+def test_precompiled_loop_is_the_one_the_runs_use(
+    built_fmus: dict[str, Path], interface: str
+) -> None:
+    """`precompile` (what an executor calls before it forks its workers) compiles the
+    loop with the argument types of the engine's own calls: after it and real runs with
+    time-varying inputs (FMI 2 and 3), the loop has one specialisation. A second one
+    would mean that every worker compiles again in its first section, for seconds on a
+    fresh machine, inside that section's timeout."""
+    from railval.fmu import FmuPackage, precompile
+    from railval.fmu import native_kernels as nk
+
+    loop = nk.cs_loop if interface == "CoSimulation" else nk.me_loop
+    t = np.linspace(0.0, 1.0, 101)
+    inputs = pd.DataFrame({"force": np.sin(2 * np.pi * t)}, index=t)
+    for version in VERSIONS:
+        with FmuPackage(built_fmus[version]) as package:
+            precompile(package, interface=interface)  # engine "auto" chooses native here
+        assert len(loop.signatures) == 1, loop.signatures
+        with Fmu(built_fmus[version], interface=interface, engine="native") as fmu:
+            fmu.simulate(inputs, stop_time=1.0, output_interval=1e-2)
+        assert len(loop.signatures) == 1, loop.signatures

@@ -31,6 +31,7 @@ import contextlib
 import dataclasses
 import hashlib
 import io
+import logging
 import multiprocessing
 import sys
 import tempfile
@@ -43,7 +44,7 @@ from typing import Any
 import pandas as pd
 
 from railval.case import Case, Section, read_track
-from railval.errors import InputError
+from railval.errors import InputError, RailvalError
 from railval.execution import SectionOutcome
 from railval.execution.local import _init_worker, _outcome, _worker_task, section_timeout
 
@@ -58,12 +59,17 @@ CHILD_START = "fork" if "fork" in multiprocessing.get_all_start_methods() else "
 
 # a LocalCluster shares the machine with the simulations: none of Dask's sampling
 # (the workers' statistical profiler every 10 ms, GIL and system monitors), which costs
-# CPU the sections need and serves only Dask's dashboard (off here)
+# CPU the sections need and serves only Dask's dashboard (off here); the event loops'
+# health check ("tick") every second instead of every 20 ms: with the scheduler and
+# the workers in railval's process, the 20 ms ticks alone kept about 3 % of a core busy
+# (measured: an idle 2-worker cluster 3.9 % -> 0.8 % of a core), and a blocked loop is
+# still reported (after distributed.admin.tick.limit, 3 s)
 LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.system-monitor.gil.enabled": False,
     "distributed.admin.system-monitor.interval": "5s",
     "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.tick.interval": "1s",
 }
 
 
@@ -92,7 +98,7 @@ def _install(data: bytes, digest: str, options: dict[str, Any], worker_id: str) 
     """On a Dask worker: unpack the FMU once and start its isolated child process."""
     import pebble
 
-    from railval.fmu import FmuPackage
+    from railval.fmu import FmuPackage, precompile
 
     if (digest, worker_id) in _ON_WORKER:
         return
@@ -100,6 +106,7 @@ def _install(data: bytes, digest: str, options: dict[str, Any], worker_id: str) 
     path = folder / f"{digest[:16]}.fmu"
     path.write_bytes(data)
     package = FmuPackage(path, validate=options.get("validate", True))
+    precompile(package, **options)  # inherited by the forked child (see LocalExecutor.run)
     pool = pebble.ProcessPool(
         max_workers=1,
         initializer=_init_worker,
@@ -109,6 +116,19 @@ def _install(data: bytes, digest: str, options: dict[str, Any], worker_id: str) 
     _ON_WORKER[(digest, worker_id)] = (package, pool, folder)
     if len(_ON_WORKER) == 1:
         atexit.register(_close_all)
+
+
+def _precompile(fmu_path: Path, case: Case) -> None:
+    from railval.fmu import FmuPackage, precompile
+
+    try:
+        package = FmuPackage(fmu_path, validate=case.validate_fmu)
+    except RailvalError:  # reported by the workers, section by section
+        return
+    try:
+        precompile(package, **case.fmu_options())
+    finally:
+        package.close()
 
 
 def _uninstall(key: tuple[str, str]) -> None:
@@ -222,6 +242,11 @@ class DaskExecutor:
         data = fmu_bytes(fmu_path)
         digest = hashlib.sha256(data).hexdigest()
         local = self.workers if self.scheduler is None else None
+        if local is not None:
+            # the LocalCluster's workers are threads of this process, which forks their
+            # children: the engine's code compiled here, before Dask's event loop runs
+            # (a first compilation in the plugin's setup would block that loop for seconds)
+            _precompile(fmu_path, case)
         with connect(self.scheduler, local, dispatch_only=True) as client:
             yield from self._run(client, distributed, case, data, digest, sections)
 
@@ -325,27 +350,52 @@ def connect(
         config.update(LOCAL_CLUSTER_CONFIG)
         if not dispatch_only and sys.platform.startswith("linux"):
             config["distributed.worker.multiprocessing-method"] = "fork"
-    with dask.config.set(config):
+    with _dask_logs_as_verbose_as_railval():
+        with dask.config.set(config):
+            try:
+                if scheduler is None:
+                    cluster = distributed.LocalCluster(
+                        n_workers=local_workers,
+                        threads_per_worker=1,
+                        processes=not dispatch_only,
+                        # no dashboard; the HTTP servers that Dask starts anyway (health,
+                        # metrics, info pages) listen on this machine only, not on its
+                        # network address
+                        dashboard_address=None,
+                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                        worker_dashboard_address="127.0.0.1:0",
+                        silence_logs=40,  # logging.ERROR
+                    )
+                client = distributed.Client(cluster or scheduler, timeout=30)
+            except OSError as exc:
+                if cluster is not None:
+                    cluster.close()
+                raise InputError(f"cannot reach the Dask scheduler: {exc}") from exc
         try:
-            if scheduler is None:
-                cluster = distributed.LocalCluster(
-                    n_workers=local_workers,
-                    threads_per_worker=1,
-                    processes=not dispatch_only,
-                    dashboard_address=None,
-                    silence_logs=40,  # logging.ERROR
-                )
-            client = distributed.Client(cluster or scheduler, timeout=30)
-        except OSError as exc:
+            yield client
+        finally:
+            client.close()
             if cluster is not None:
                 cluster.close()
-            raise InputError(f"cannot reach the Dask scheduler: {exc}") from exc
+
+
+@contextlib.contextmanager
+def _dask_logs_as_verbose_as_railval() -> Iterator[None]:
+    """While railval uses Dask: Dask's loggers no more verbose than the application's.
+
+    ``distributed`` sets its loggers to INFO when imported; its records then reach the
+    handlers of the root logger (``railval``'s CLI configures one at WARNING, INFO with
+    ``-v``), which printed some 60 lines of cluster start-up and shut-down with every
+    ``--dask-local`` run. Restored afterwards."""
+    logger = logging.getLogger("distributed")
+    before = logger.level
+    wanted = logging.getLogger().getEffectiveLevel()
+    if before < wanted:
+        logger.setLevel(wanted)
     try:
-        yield client
+        yield
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        logger.setLevel(before)
 
 
 __all__ = ["DaskExecutor", "connect", "dask_map", "fmu_bytes"]

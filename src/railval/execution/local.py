@@ -122,7 +122,7 @@ class LocalExecutor:
         self, case: Case, fmu_path: Path, sections: Sequence[Section]
     ) -> Generator[SectionOutcome, None, None]:
         """Yield one outcome per section, in completion order."""
-        from railval.fmu import FmuPackage
+        from railval.fmu import FmuPackage, precompile
 
         try:
             package = FmuPackage(fmu_path, validate=case.validate_fmu)
@@ -130,6 +130,9 @@ class LocalExecutor:
             for section in sections:
                 yield failed(section.id, exc)
             return
+        # the engine's compiled code once here, inherited by the forked workers (spawned
+        # ones load it from numba's cache while they start): never inside a section's timeout
+        precompile(package, **case.fmu_options())
         pool = pebble.ProcessPool(
             max_workers=self.workers,
             initializer=_init_worker,

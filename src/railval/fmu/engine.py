@@ -116,6 +116,12 @@ class Engine(ABC):
     def instantiate(self) -> None:
         """Load the binary and create the instance now (normally done by the first run)."""
 
+    @classmethod
+    def precompile(cls, interface: Interface) -> None:
+        """Compile now what the engine would compile in its first run of ``interface``
+        (nothing, unless an engine compiles code of its own)."""
+        return None
+
     @abstractmethod
     def close(self) -> None:
         """Free the instance and unload the binary."""

@@ -139,6 +139,16 @@ class NativeEngine(FmpyEngine):
         self.newton_size: int | None = None
         self._err_handler = sd.ErrHandlerFn(self._on_sundials_error)
 
+    @classmethod
+    def precompile(cls, interface: Interface) -> None:
+        nk.compile_loops(interface)
+
+    def instantiate(self) -> None:
+        # the compiled loop is ready before the first run starts (a worker prepares its
+        # FMU outside any section's timeout); after that this costs microseconds
+        self.precompile(self.interface)
+        super().instantiate()
+
     def _add_statistics(self, mem: Any) -> None:
         for name, count in sd.statistics(mem).items():
             self.statistics[name] = self.statistics.get(name, 0) + count

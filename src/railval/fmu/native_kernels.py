@@ -457,6 +457,26 @@ def cs_loop(buf, start, stop, step, n_sub, i0, i1, out, out_vr, flags):  # type:
     return i1, 0
 
 
+def compile_loops(interface: str) -> None:
+    """Compile the loop that runs ``interface`` (``cs_loop`` for Co-Simulation, ``me_loop``
+    for Model Exchange) now, or load it from numba's disk cache (about 10 ms).
+
+    The loops compile on their first call, and the first call on a machine (an empty
+    cache) takes seconds (measured on 2 cores: ``cs_loop`` 4.7 s, ``me_loop`` 2.3 s): done
+    in a section's run, that would count against the section's timeout. Each loop is
+    called here over an empty range with the argument types of the engine's calls, so
+    that those calls find it compiled (one specialisation each, tested)."""
+    buf = np.zeros(HEADER)
+    out = np.zeros((1, 1))
+    out_vr = np.zeros(1, dtype=np.uint32)
+    flags = np.zeros(4, dtype=np.int64)
+    if interface == "CoSimulation":
+        cs_loop(buf, 0.0, 0.0, 0.0, 1, 0, 0, out, out_vr, flags)
+    else:
+        targets, rows = np.zeros(0), np.zeros(0, dtype=np.intp)
+        me_loop(buf, 0, 0, np.zeros(1), targets, rows, out, out_vr, flags)
+
+
 class Kernels(NamedTuple):
     """The compiled functions (module-level, shared by every FMU)."""
 

@@ -20,7 +20,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from railval.errors import FmuError, SimulationError, UnknownVariableError, unknown_name_message
+from railval.errors import (
+    FmuError,
+    RailvalError,
+    SimulationError,
+    UnknownVariableError,
+    unknown_name_message,
+)
 from railval.fmu import binding
 from railval.fmu import fmpy_engine as _fmpy_engine  # noqa: F401 - registers engine "fmpy"
 from railval.fmu import native_engine as _native_engine  # noqa: F401 - registers "native"
@@ -69,6 +75,32 @@ def choose_engine(description: FmuDescription, engine: str) -> tuple[str, str]:
     if arrays:
         return "fmpy", f"outputs {', '.join(arrays[:3])} are arrays, which native does not record"
     return "native", "native supports this FMU"
+
+
+def precompile(
+    package: FmuPackage,
+    *,
+    interface: Interface | None = None,
+    engine: str = DEFAULT_ENGINE,
+    **_: Any,
+) -> None:
+    """Compile in this process what the engine chosen for ``package`` compiles on its first
+    run (the native engine's loop: seconds the first time on a machine, about 10 ms from
+    numba's disk cache after that).
+
+    A process that forks workers calls it first, so that they inherit the compiled code
+    instead of each compiling it inside its first section, where it would count against
+    the section's timeout. Takes the keyword arguments of :class:`Fmu` (the case's
+    ``fmu_options()``); an FMU that cannot run is left to the workers, which report it
+    section by section."""
+    if engine != "auto" and engine not in ENGINES:
+        return
+    try:
+        name = choose_engine(package.description, engine)[0]
+        chosen = package.choose_interface(interface)
+    except RailvalError:
+        return
+    ENGINES[name].precompile(chosen)
 
 
 @dataclass(frozen=True)
