@@ -4,13 +4,21 @@ The case is the seeds' coach DE/CH pool (``cases/recipes/coach-de-ch.toml``), sy
 once into ``build/bench-executors/`` (a few minutes the first time). Each executor runs
 every section of it in a fresh Python process of its own, as a user's ``railval run``
 would (so no run inherits another's caches or memory), and the executors take turns,
-``--repeat`` times; the baseline is the serial executor, measured in the same run. The
+``--repeat`` times, in an order that turns each repeat (serial, local, Dask; then local,
+Dask, serial; ...); the baseline is the serial executor, measured in the same run. The
 table gives the median and the range of the repeats. Wall times include each executor's
 start-up (worker processes, a Dask LocalCluster) and the processing and scoring, as a user
 sees them; loading and checking the case is outside (the same for every executor).
 "paired" is the median over the repeats of each repeat's serial wall over the executor's
 wall in the same repeat (runs minutes apart, so a machine whose speed drifts over the
 run biases it less than the ratio of the medians).
+
+Start-up costs depend on whether the installed packages are compiled to bytecode: pip
+compiles them when it installs, Python writes the files at the first import, but uv does
+not compile by default and where PYTHONDONTWRITEBYTECODE is set (as on this project's
+machines) every process compiles the modules it imports again: ``import distributed``
+then takes about 2.0 s instead of 0.4 s. The table's title says which state it measured;
+``uv sync --compile-bytecode`` gives the state of a normal install.
 
     uv run python benchmarks/bench_executors.py [--workers 2] [--repeat 3]
 """
@@ -62,6 +70,20 @@ def one(name: str, workers: int) -> dict[str, object]:
     }
 
 
+def bytecode_state() -> str:
+    """Whether the modules the executors import are compiled to bytecode (``.pyc``)."""
+    import importlib.util
+
+    names = ("distributed", "dask", "pandas", "scipy", "fmpy")
+    found = [importlib.util.find_spec(name) for name in names]
+    origins = [spec.origin for spec in found if spec is not None and spec.origin]
+    compiled = sum(Path(importlib.util.cache_from_source(o)).is_file() for o in origins)
+    writes = "no" if sys.dont_write_bytecode else "yes"
+    return (
+        f"packages compiled to bytecode: {compiled} of {len(origins)}; Python writes .pyc: {writes}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--workers", type=int, default=2)
@@ -82,7 +104,8 @@ def main() -> None:
         synthesize_case(ROOT / "cases" / "recipes" / "coach-de-ch.toml", CASE, force=True)
     runs: dict[str, list[dict[str, object]]] = {name: [] for name in EXECUTORS}
     for r in range(args.repeat):
-        for name in EXECUTORS:
+        # the order turns each repeat, so that no executor always runs first or last
+        for name in EXECUTORS[r % 3 :] + EXECUTORS[: r % 3]:
             command = [sys.executable, __file__, "--one", name, "--workers", str(args.workers)]
             done = subprocess.run(command, capture_output=True, text=True, check=False)
             if done.returncode != 0:
@@ -105,7 +128,7 @@ def main() -> None:
     table = Table(
         title=(
             f"railval run on {runs['serial'][0]['sections']} sections ({CASE.name}), "
-            f"{os.cpu_count()} cores, median of {args.repeat} runs each"
+            f"{os.cpu_count()} cores, median of {args.repeat} runs each\n({bytecode_state()})"
         )
     )
     columns = (

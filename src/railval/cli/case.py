@@ -242,8 +242,10 @@ def render(result) -> None:  # type: ignore[no-untyped-def]
     color = {"validated": "green", "not validated": "red", "incomplete": "yellow"}[m2.verdict]
     t = result.timings
     console.print(
+        # the sections are processed here while the workers simulate the next ones: the
+        # processing time is mostly inside the simulation's, not after it
         f"[bold {color}]verdict: {m2.verdict}[/]  (simulation {t['simulation_s']:.1f} s, "
-        f"processing {t['processing_s']:.2f} s, scoring {t['scoring_s']:.3f} s)"
+        f"processing {t['processing_s']:.2f} s meanwhile, scoring {t['scoring_s']:.3f} s)"
     )
     if result.folder is not None:
         console.print(f"run archived as the BagIt bag [bold]{escape(str(result.folder))}[/]")
