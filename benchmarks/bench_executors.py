@@ -17,10 +17,11 @@ Start-up costs depend on whether the installed packages are compiled to bytecode
 compiles them when it installs, Python writes the files at the first import, but uv does
 not compile by default and where PYTHONDONTWRITEBYTECODE is set (as on this project's
 machines) every process compiles the modules it imports again: ``import distributed``
-then takes about 2.0 s instead of 0.4 s. The table's title says which state it measured;
-``uv sync --compile-bytecode`` gives the state of a normal install.
+then takes about 2.0 s instead of 0.4 s. So the benchmark first compiles the installed
+packages where they are not (once, about 20 s; what an installer does), unless
+``--as-found``; the table's title says which state it measured.
 
-    uv run python benchmarks/bench_executors.py [--workers 2] [--repeat 3]
+    uv run python benchmarks/bench_executors.py [--workers 2] [--repeat 3] [--as-found]
 """
 
 from __future__ import annotations
@@ -70,29 +71,53 @@ def one(name: str, workers: int) -> dict[str, object]:
     }
 
 
-def bytecode_state() -> str:
-    """Whether the modules the executors import are compiled to bytecode (``.pyc``)."""
+def packages_compiled() -> tuple[int, int]:
+    """How many of the packages the executors import are compiled to bytecode (their
+    ``__init__``'s ``.pyc``), of how many."""
     import importlib.util
 
     names = ("distributed", "dask", "pandas", "scipy", "fmpy")
     found = [importlib.util.find_spec(name) for name in names]
     origins = [spec.origin for spec in found if spec is not None and spec.origin]
     compiled = sum(Path(importlib.util.cache_from_source(o)).is_file() for o in origins)
+    return compiled, len(origins)
+
+
+def bytecode_state() -> str:
+    """The bytecode state, for the table's title."""
+    compiled, total = packages_compiled()
     writes = "no" if sys.dont_write_bytecode else "yes"
-    return (
-        f"packages compiled to bytecode: {compiled} of {len(origins)}; Python writes .pyc: {writes}"
-    )
+    return f"packages compiled to bytecode: {compiled} of {total}; Python writes .pyc: {writes}"
+
+
+def compile_installed_packages() -> None:
+    """Compile the environment's installed packages to bytecode, as pip does when it
+    installs them (``compileall`` writes the files even under PYTHONDONTWRITEBYTECODE)."""
+    import compileall
+    import sysconfig
+
+    folder = sysconfig.get_paths()["purelib"]
+    print(f"compiling the installed packages to bytecode ({folder}) ...", flush=True)
+    compileall.compile_dir(folder, quiet=1, workers=0)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument(
+        "--as-found",
+        action="store_true",
+        help="measure the environment as it is (do not compile its packages to bytecode)",
+    )
     parser.add_argument("--one", choices=EXECUTORS, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one:
         print(json.dumps(one(args.one, args.workers)))
         return
+    compiled, total = packages_compiled()
+    if not args.as_found and compiled < total:
+        compile_installed_packages()
 
     from rich.console import Console
     from rich.table import Table
@@ -109,7 +134,10 @@ def main() -> None:
             command = [sys.executable, __file__, "--one", name, "--workers", str(args.workers)]
             done = subprocess.run(command, capture_output=True, text=True, check=False)
             if done.returncode != 0:
-                sys.exit(f"{name} failed:\n{done.stderr}")
+                sys.exit(
+                    f"{name} failed with exit code {done.returncode}:\n"
+                    f"{done.stdout[-2000:]}\n{done.stderr[-4000:]}"
+                )
             runs[name].append(json.loads(done.stdout.strip().splitlines()[-1]))
             wall = float(runs[name][-1]["wall"])  # type: ignore[arg-type]
             print(f"repeat {r + 1}/{args.repeat}: {name} {wall:.1f} s", flush=True)
