@@ -130,7 +130,8 @@ def main() -> None:
     runs: dict[str, list[dict[str, object]]] = {name: [] for name in EXECUTORS}
     for r in range(args.repeat):
         # the order turns each repeat, so that no executor always runs first or last
-        for name in EXECUTORS[r % 3 :] + EXECUTORS[: r % 3]:
+        turn = r % len(EXECUTORS)
+        for name in EXECUTORS[turn:] + EXECUTORS[:turn]:
             command = [sys.executable, __file__, "--one", name, "--workers", str(args.workers)]
             done = subprocess.run(command, capture_output=True, text=True, check=False)
             if done.returncode != 0:
