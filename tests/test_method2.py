@@ -33,7 +33,7 @@ def design_table(
             k = sections if isinstance(sections, int) else sections.get(zone, 3)
             for s in range(k):
                 for sig in signals:
-                    measured = rng.normal(10.0, 2.0)
+                    measured = rng.normal(10.0, 2.0) * 0.1  # within every plausible range
                     rows.append(
                         {
                             "section": f"Z{zone}-S{s:02d}",

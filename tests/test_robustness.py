@@ -48,7 +48,7 @@ def pool_table(
             for s in range(count):
                 offset = rng.normal(0.0, spread) * q.limit_mean.value  # a section's own error
                 for signal in ("lead", "trail"):
-                    measured = rng.normal(10.0, 2.0)
+                    measured = rng.normal(10.0, 2.0) * 0.1  # within every plausible range
                     error = offset + scale * q.limit_std.value * rng.normal()
                     error += bias.get((qid, zone), 0.0) * q.limit_mean.value
                     rows.append((f"Z{zone}S{s:02d}", zone, qid, signal, measured + error, measured))
@@ -245,12 +245,19 @@ def test_run_robustness_adds_the_balanced_selection_when_zones_differ() -> None:
     assert three.per_zone == {1: 3, 2: 3, 3: 3, 4: 3} and three.exact  # 20 * 4^3 = 1280
     assert three.combinations == 20 * 4**3 and not three.box  # verdicts only
     assert four.per_zone == {1: 4, 2: 4, 3: 4, 4: 4} and four.combinations == 15
-    assert verdict_robustness(table.assign(simulated=np.nan), PROFILE) == []
+    # values that are not finite fail every selection (as in score), none is left out
+    nan = verdict_robustness(table.assign(simulated=np.nan), PROFILE)
+    assert [r.share for r in nan] == [0.0, 0.0] and nan[0].combinations == 20 * 4**3
 
 
-def test_sections_with_non_finite_values_are_left_out_and_named() -> None:
+def test_sections_with_non_finite_values_stay_and_fail_every_selection_holding_them() -> None:
     table = pool_table({1: 4, 2: 4, 3: 4, 4: 4})
     table.loc[(table["section"] == "Z2S01") & (table["quantity"] == "y_q_max"), "measured"] = np.inf
     pool = build_pool(table, PROFILE)
-    assert pool.excluded == ("Z2S01",) and pool.sizes == (4, 3, 4, 4)
-    assert "Z2S01" not in pool.sections[1]
+    assert pool.outliers == ("Z2S01",) and pool.sizes == (4, 4, 4, 4)
+    setting = run_setting(pool, balanced_setting(pool), exact=True)
+    # 3 of the 4 zone-2 subsets of 3 hold Z2S01: they fail on (Y/Q)_max's outlier
+    assert setting.failures["y_q_max"]["outlier"] == pytest.approx(0.75, abs=0)
+    without = table[table["section"] != "Z2S01"]
+    reference = run_setting(build_pool(without, PROFILE), {1: 3, 2: 3, 3: 3, 4: 3}, exact=True)
+    assert setting.share == pytest.approx(reference.share / 4, abs=1e-15)

@@ -101,6 +101,23 @@ class Quantity:
     statistic: StatisticSpec
     limit_mean: Sourced
     limit_std: Sourced
+    plausible: Sourced | None = None
+    signal_plausible: Sourced | None = None
+
+    def plausible_range(self) -> tuple[float, float]:
+        """``[low, high]`` of a plausible characteristic value, in ``unit``
+        (unbounded when the profile gives none)."""
+        if self.plausible is None:
+            return (-math.inf, math.inf)
+        low, high = self.plausible.value
+        return (float(low), float(high))
+
+    def signal_plausible_range(self) -> tuple[float, float]:
+        """``[low, high]`` of a plausible raw signal sample, in ``signal_unit``."""
+        if self.signal_plausible is None:
+            return (-math.inf, math.inf)
+        low, high = self.signal_plausible.value
+        return (float(low), float(high))
 
     def sourced_values(self) -> dict[str, Sourced]:
         """Every sourced value of the quantity by dotted name."""
@@ -118,6 +135,10 @@ class Quantity:
             out["statistic.percentiles"] = self.statistic.percentiles
         if self.statistic.signed_max_rule is not None:
             out["statistic.signed_max_rule"] = self.statistic.signed_max_rule
+        if self.plausible is not None:
+            out["plausible.characteristic"] = self.plausible
+        if self.signal_plausible is not None:
+            out["plausible.signal"] = self.signal_plausible
         if self.sliding_mean is not None:
             out["sliding_mean.window_m"] = self.sliding_mean.window_m
             out["sliding_mean.step_m"] = self.sliding_mean.step_m
@@ -319,6 +340,7 @@ _QUANTITY = {
     "sliding_mean": {k: _SOURCED for k in ("window_m", "step_m")},
     "statistic": {k: _SOURCED for k in ("kind", "percentiles", "signed_max_rule")},
     "limits": {k: _SOURCED for k in ("mean", "std")},
+    "plausible": {k: _SOURCED for k in ("characteristic", "signal")},
 }
 _LAYOUT: dict[str, Any] = {
     "profile": {"id": None, "title": None, "version": None, "description": None},
@@ -399,6 +421,7 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
         stat = node.get("statistic")
         lim = node.get("limits")
         sm = node.get("sliding_mean")
+        plaus = node.get("plausible")
         parts = {
             "zones": r.sourced(node, "zones", where, list),
             "ftype": r.sourced(filt, "type", f"{where}.filter", str),
@@ -410,6 +433,8 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
             "rule": r.sourced(stat, "signed_max_rule", f"{where}.statistic", str, True),
             "mean": r.sourced(lim, "mean", f"{where}.limits"),
             "std": r.sourced(lim, "std", f"{where}.limits"),
+            "plausible": r.sourced(plaus, "characteristic", f"{where}.plausible", list, True),
+            "signal_plausible": r.sourced(plaus, "signal", f"{where}.plausible", list, True),
         }
         window = r.sourced(sm, "window_m", f"{where}.sliding_mean") if sm is not None else None
         step = r.sourced(sm, "step_m", f"{where}.sliding_mean") if sm is not None else None
@@ -434,6 +459,8 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
             ),
             limit_mean=_req(parts["mean"]),
             limit_std=_req(parts["std"]),
+            plausible=parts["plausible"],
+            signal_plausible=parts["signal_plausible"],
         )
     rules: dict[str, Rule] = {}
     rule_nodes = tree.get("rules", {})
@@ -526,8 +553,28 @@ def _check_quantity(
             r.problems.append(f"{where}.statistic.signed_max_rule: one of {MAX_RULES} required")
     for key in ("mean", "std"):
         limit = parts[key]
-        if limit is not None and isinstance(limit.value, int | float) and not limit.value > 0:
-            r.problems.append(f"{where}.limits.{key}: must be positive, got {limit.value}")
+        if (
+            limit is not None
+            and isinstance(limit.value, int | float)
+            and not 0 < limit.value < math.inf
+        ):
+            r.problems.append(
+                f"{where}.limits.{key}: must be a positive finite number, got {limit.value}"
+            )
+    for key, name in (("plausible", "characteristic"), ("signal_plausible", "signal")):
+        bounds = parts[key]
+        if bounds is None:
+            continue
+        values = bounds.value
+        if not (
+            len(values) == 2
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+            and values[0] < values[1]
+            and not any(math.isnan(v) for v in values)
+        ):
+            r.problems.append(
+                f"{where}.plausible.{name}: expected [low, high] with low < high, got {values}"
+            )
     zs = parts["zones"]
     if zs is not None and isinstance(zs.value, list) and zones:
         unknown = [z for z in zs.value if z not in zones]

@@ -120,17 +120,17 @@ def _box_plot(table: pd.DataFrame, profile: Any) -> str | None:
 
 
 def _fixed(x: float | None, decimals: int) -> str:
-    """``x`` with ``decimals`` decimals, without "-0.000"; "-" when missing."""
-    if x is None:
-        return "-"
-    text = f"{x:.{decimals}f}"
-    return text.lstrip("-") if float(text) == 0 else text
+    from railval.method2.result import display_fixed
+
+    return display_fixed(x, decimals)
 
 
 def _normalised(x: float | None) -> str:
     """A normalised value; "not finite" where method2.json holds null (an infinite or
     undefined value, e.g. Y/Q of a wheel that lifted off), which fails its limit."""
-    return "not finite" if x is None else f"{x:.2f}"
+    from railval.method2.result import display_normalised
+
+    return display_normalised(x)
 
 
 def _drawn(x: float | None) -> float:
@@ -172,8 +172,13 @@ def render_report(root: Path) -> str:
                 "limit_std": f"{q['limit_std']:g}",
                 "normalised_mean": _normalised(q["normalised_mean"]),
                 "normalised_std": _normalised(q["normalised_std"]),
-                "ok_mean": q["normalised_mean"] is not None and abs(q["normalised_mean"]) <= 1,
-                "ok_std": q["normalised_std"] is not None and q["normalised_std"] <= 1,
+                "ok_mean": q["normalised_mean"] is not None
+                and abs(q["normalised_mean"]) <= 1
+                and not q.get("implausible"),
+                "ok_std": q["normalised_std"] is not None
+                and q["normalised_std"] <= 1
+                and not q.get("implausible"),
+                "implausible": int(q.get("implausible") or 0),
                 "normalised_mean_raw": q["normalised_mean"],
                 "normalised_std_raw": q["normalised_std"],
                 "status": q["limit_status"],

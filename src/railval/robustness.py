@@ -17,7 +17,14 @@ the number of cores) or enumerate them all exactly.
 
 A combination "validates" when every quantity has at least the profile's minimum number
 of values and both normalised values are <= 1 (the verdict of
-:func:`railval.method2.score` on the same rows; tested combination by combination).
+:func:`railval.method2.score` on the same rows; tested combination by combination, also
+on pools with NaN, infinite, huge, zero and denormal values). A value with which a
+quantity fails whatever else is chosen (not finite, outside the profile's plausibility
+bounds, or a difference larger than ``2 (L_mean + sqrt(N) L_std)`` with ``N`` the
+quantity's values in the pool: then ``|mean| > L_mean`` or ``std > L_std`` in any
+combination holding it) is counted apart as an *outlier* of its section
+(:attr:`Pool.stats` column 3): every combination holding it fails that quantity, and the
+sums of the other values stay free of overflow and cancellation.
 Whether the profile accepts the *selection* (equal sections per zone, >= 3 per zone) is
 reported beside it (:attr:`Setting.design_errors`), not mixed into the share.
 """
@@ -62,14 +69,22 @@ class Pool:
     sections
         Section ids per zone.
     stats
-        ``[section, quantity, 3]``: count, sum and sum of squares of the shifted
-        differences, sections in zone order.
+        ``[section, quantity, 4]``: count, sum and sum of squares of the shifted
+        differences, and the count of outlier values (not in the sums), sections in
+        zone order.
     shift
-        Per quantity the pool's mean difference, subtracted before summing. [unit]
+        Per quantity the mean difference of the pool's values that are not outliers,
+        subtracted before summing. [scale]
     limits
-        ``[quantity, 2]``: validation limits of the mean and the standard deviation.
-    excluded
-        Sections left out because a value of theirs is missing or not finite.
+        ``[quantity, 2]``: validation limits of the mean and the standard deviation,
+        in units of ``scale``.
+    scale
+        Per quantity the power of two nearest above its std limit, the unit of
+        ``stats``, ``shift`` and ``limits`` (an exact scaling, as in
+        :func:`railval.method2.score`: no underflow or overflow at any magnitude). [unit]
+    outliers
+        Sections holding an outlier value (see the module's docstring): kept in the
+        pool, failing their quantity in every combination that chooses them.
     """
 
     quantities: tuple[str, ...]
@@ -80,7 +95,8 @@ class Pool:
     limits: np.ndarray
     ddof: int
     min_values: int
-    excluded: tuple[str, ...] = ()
+    outliers: tuple[str, ...] = ()
+    scale: np.ndarray = field(default_factory=lambda: np.ones(0))
 
     @property
     def sizes(self) -> tuple[int, ...]:
@@ -92,29 +108,38 @@ def build_pool(table: pd.DataFrame, profile: Profile) -> Pool:
     """Reduce a tidy characteristic-value table (as :func:`railval.method2.score` takes)
     to per-section sufficient statistics.
 
-    Sections with a missing or non-finite value are left out (:attr:`Pool.excluded`).
+    Values that make their quantity fail in any combination (missing, not finite,
+    implausible, or too far off; see the module's docstring) are counted apart per
+    section; those sections stay in the pool (:attr:`Pool.outliers`).
 
     Raises
     ------
     InputError
-        Missing columns, a section in two zones, unknown quantities.
+        Missing columns, rows without a zone or with a zone the profile does not
+        define, a section in two zones, unknown quantities.
     """
+    from railval.method2.plausibility import implausible
+    from railval.method2.score import limit_scale
+
     missing = [c for c in COLUMNS if c not in table.columns]
     if missing:
         raise InputError(f"characteristic-value table lacks column(s) {', '.join(missing)}")
     rows = table.loc[:, list(COLUMNS)].copy()
     rows["zone"] = pd.to_numeric(rows["zone"], errors="coerce")
-    rows["difference"] = pd.to_numeric(rows["simulated"], errors="coerce") - pd.to_numeric(
-        rows["measured"], errors="coerce"
-    )
+    rows["simulated"] = pd.to_numeric(rows["simulated"], errors="coerce").astype(float)
+    rows["measured"] = pd.to_numeric(rows["measured"], errors="coerce").astype(float)
+    with np.errstate(all="ignore"):
+        rows["difference"] = rows["simulated"] - rows["measured"]
     problems = []
     if rows["zone"].isna().any():
         problems.append("rows without a numeric zone")
-    # a section with a missing or non-finite value cannot enter any Method 2 comparison:
-    # left out of the pool, and named
-    bad = ~np.isfinite(rows["difference"].to_numpy(dtype=float))
-    excluded = tuple(sorted(set(rows.loc[bad, "section"].astype(str))))
-    rows = rows[~rows["section"].astype(str).isin(excluded)]
+    else:
+        undefined = sorted(set(rows["zone"]) - set(profile.zones))
+        problems += [
+            f"zone {z:g} is not a zone of profile {profile.id} (sections "
+            f"{', '.join(sorted(set(rows.loc[rows['zone'] == z, 'section'].astype(str))))})"
+            for z in undefined
+        ]
     unknown = sorted(set(rows["quantity"]) - set(profile.quantities))
     problems += [f"quantity '{q}' is not in profile {profile.id}" for q in unknown]
     zones_of = rows.groupby("section")["zone"].nunique()
@@ -134,6 +159,23 @@ def build_pool(table: pd.DataFrame, profile: Profile) -> Pool:
         dtype=bool,
     )
     rows = rows[keep]
+    # values with which their quantity fails in every combination: not finite,
+    # implausible, or a difference beyond 2 (L_mean + sqrt(N) L_std)
+    outlier = np.zeros(len(rows), dtype=bool)
+    difference = rows["difference"].to_numpy(dtype=float, copy=True)
+    scale = np.array([limit_scale(profile.quantities[q].limit_std.value) for q in quantities])
+    for i, q in enumerate(quantities):
+        at = (rows["quantity"] == q).to_numpy()
+        spec = profile.quantities[q]
+        with np.errstate(all="ignore"):
+            difference[at] /= scale[i]
+            bound = 2.0 * (spec.limit_mean.value + math.sqrt(at.sum()) * spec.limit_std.value)
+            far = ~(np.abs(difference[at]) <= bound / scale[i])
+        outlier[at] = (
+            far
+            | implausible(spec, rows.loc[at, "simulated"].to_numpy())
+            | implausible(spec, rows.loc[at, "measured"].to_numpy())
+        )
     zones = tuple(sorted(set(rows["zone"])))
     sections = tuple(
         tuple(sorted(set(rows.loc[rows["zone"] == z, "section"].astype(str)))) for z in zones
@@ -141,25 +183,29 @@ def build_pool(table: pd.DataFrame, profile: Profile) -> Pool:
     order = [s for zone_sections in sections for s in zone_sections]
     index = {s: i for i, s in enumerate(order)}
     q_index = {q: i for i, q in enumerate(quantities)}
-    shift = np.zeros(len(quantities))
-    for q, group in rows.groupby("quantity"):
-        shift[q_index[str(q)]] = float(group["difference"].mean())
-    stats = np.zeros((len(order), len(quantities), 3))
     section_at = rows["section"].astype(str).map(index).to_numpy(dtype=np.int64)
     quantity_at = rows["quantity"].astype(str).map(q_index).to_numpy(dtype=np.int64)
-    shifted = rows["difference"].to_numpy(dtype=float) - shift[quantity_at]
+    clean = np.where(outlier, 0.0, difference)
+    shift = np.zeros(len(quantities))
+    for i in range(len(quantities)):
+        mine = (quantity_at == i) & ~outlier
+        shift[i] = float(clean[mine].mean()) if mine.any() else 0.0
+    shifted = np.where(outlier, 0.0, clean - shift[quantity_at])
     cells = section_at * len(quantities) + quantity_at
     size = len(order) * len(quantities)
-    stats[..., 0] = np.bincount(cells, minlength=size).reshape(stats.shape[:2])
-    stats[..., 1] = np.bincount(cells, shifted, minlength=size).reshape(stats.shape[:2])
-    stats[..., 2] = np.bincount(cells, shifted**2, minlength=size).reshape(stats.shape[:2])
+    stats = np.zeros((len(order), len(quantities), 4))
+    shape = stats.shape[:2]
+    stats[..., 0] = np.bincount(cells, (~outlier).astype(float), minlength=size).reshape(shape)
+    stats[..., 1] = np.bincount(cells, shifted, minlength=size).reshape(shape)
+    stats[..., 2] = np.bincount(cells, shifted**2, minlength=size).reshape(shape)
+    stats[..., 3] = np.bincount(cells, outlier.astype(float), minlength=size).reshape(shape)
     limits = np.array(
         [
             [profile.quantities[q].limit_mean.value, profile.quantities[q].limit_std.value]
             for q in quantities
         ],
         dtype=float,
-    )
+    ).reshape(-1, 2) / scale.reshape(-1, 1)
     return Pool(
         quantities=quantities,
         zones=zones,
@@ -169,7 +215,8 @@ def build_pool(table: pd.DataFrame, profile: Profile) -> Pool:
         limits=limits,
         ddof=int(profile.design.std_ddof.value),
         min_values=int(profile.design.min_values_per_quantity.value),
-        excluded=excluded,
+        outliers=tuple(sorted(set(rows.loc[outlier, "section"].astype(str)))),
+        scale=scale,
     )
 
 
@@ -195,11 +242,19 @@ def _uniform_index(key, m):  # type: ignore[no-untyped-def]
 
 @njit(inline="always", cache=True)
 def _judge(acc, shift, inverse, ddof, min_values, norm, fails, collect):  # type: ignore[no-untyped-def]
-    """True when every quantity passes; failures counted per quantity and kind. With
-    ``collect``, the normalised mean and std per quantity go into ``norm``; without,
-    the std is compared squared (no square root)."""
+    """True when every quantity passes; failures counted per quantity and kind (mean,
+    std, too few values, outlier). With ``collect``, the normalised mean and std per
+    quantity go into ``norm``; without, the std is compared squared (no square root).
+    Every comparison is written so that NaN fails (``not x <= 1``), as in
+    :func:`railval.method2.score`, where a value that is not finite never passes."""
     ok = True
     for q in range(acc.shape[0]):
+        if acc[q, 3] > 0.0:  # an outlier: fails whatever else was chosen
+            norm[q, 0] = np.inf
+            norm[q, 1] = np.inf
+            fails[q, 3] += 1
+            ok = False
+            continue
         n = acc[q, 0]
         if n < min_values or n <= ddof:
             norm[q, 0] = np.inf
@@ -216,10 +271,10 @@ def _judge(acc, shift, inverse, ddof, min_values, norm, fails, collect):  # type
             ns = math.sqrt(var) * inverse[q, 1]
             norm[q, 0] = nm
             norm[q, 1] = ns
-            failed_std = ns > 1.0
+            failed_std = not ns <= 1.0
         else:
-            failed_std = var * inverse[q, 1] * inverse[q, 1] > 1.0
-        if nm > 1.0:
+            failed_std = not var * inverse[q, 1] * inverse[q, 1] <= 1.0
+        if not nm <= 1.0:
             fails[q, 0] += 1
             ok = False
         if failed_std:
@@ -272,7 +327,7 @@ def _run_blocks(  # type: ignore[no-untyped-def]
     direct = picks.size > 0
     stride = np.uint64(nz * (picks.max() if direct else 1))
     for b in prange(n_blocks):
-        acc = np.zeros((nq, 3))
+        acc = np.zeros((nq, 4))
         norm = np.zeros((nq, 2))
         order = np.empty(counts.max(), dtype=np.int64)
         lo = b * block
@@ -380,7 +435,8 @@ class Setting:
         95 % Wilson interval of the share (equal to ``share`` when exact). [-]
     failures
         Per quantity: shares of combinations failing on the mean, on the standard
-        deviation, and with too few values. [-]
+        deviation, with too few values, and on an outlier value (``outlier``: one not
+        finite, implausible or too far off, with which no combination can pass). [-]
     box
         Per quantity and ``"mean"``/``"std"``: box-plot statistics of the normalised
         values (empty when not collected).
@@ -432,7 +488,7 @@ class Study:
     pool_sizes: dict[int, int]
     full_margin: float
     settings: tuple[Setting, ...] = field(default_factory=tuple)
-    excluded: tuple[str, ...] = ()
+    outliers: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (counts as exact integers)."""
@@ -555,7 +611,7 @@ def run_setting(
     nq = len(pool.quantities)
     starts = np.cumsum([0, *pool.sizes])
     table_rows = [math.comb(n, k) for n, k in zip(pool.sizes, ks, strict=True)]
-    fits = sum(table_rows) * nq * 3 * 8 <= TABLE_LIMIT_BYTES
+    fits = sum(table_rows) * nq * 4 * 8 <= TABLE_LIMIT_BYTES
     if exact is None:
         exact = fits and total_combinations <= exact_limit
     if fits:
@@ -582,7 +638,7 @@ def run_setting(
     n_blocks = -(-evaluated // block)
     keep = box and evaluated <= EXACT_VALUES_LIMIT
     validated = np.zeros(n_blocks, dtype=np.int64)
-    fails = np.zeros((n_blocks, nq, 3), dtype=np.int64)
+    fails = np.zeros((n_blocks, nq, 4), dtype=np.int64)
     maxima = np.zeros((n_blocks, nq, 2))
     values = np.zeros((evaluated if keep else 1, nq, 2))
     hi = np.ones((nq, 2))
@@ -598,7 +654,7 @@ def run_setting(
         pilot = min(evaluated, 65_536)
         pilot_values = np.zeros((pilot, nq, 2))
         kernel(pilot, pilot, True, pilot_values, hi, hist, np.zeros(1, np.int64),
-               np.zeros((1, nq, 3), np.int64), np.zeros((1, nq, 2)))  # fmt: skip
+               np.zeros((1, nq, 4), np.int64), np.zeros((1, nq, 2)))  # fmt: skip
         finite = np.where(np.isfinite(pilot_values), pilot_values, 0.0)
         hi = np.maximum(2.0, 1.5 * finite.max(axis=0))
         hist = np.zeros((n_blocks, nq, 2, HISTOGRAM_BINS), dtype=np.int64)
@@ -615,6 +671,7 @@ def run_setting(
             "mean": float(fail_totals[i, 0] / evaluated),
             "std": float(fail_totals[i, 1] / evaluated),
             "too_few_values": float(fail_totals[i, 2] / evaluated),
+            "outlier": float(fail_totals[i, 3] / evaluated),
         }
         for i, q in enumerate(pool.quantities)
     }
@@ -681,15 +738,19 @@ def study(
     setting on all cores.
 
     ``full_margin`` is 1 minus the largest normalised value of the full pool (Method 2 on
-    every section of the pool, i.e. without the sections left out): negative when it
-    fails.
+    every section of the pool): negative when it fails, ``-inf`` when a normalised
+    value is not finite.
     """
     from railval.method2 import score
 
     pool = build_pool(table, profile)
-    full = score(table[~table["section"].astype(str).isin(pool.excluded)], profile)
+    full = score(table, profile)
     largest = max(
-        (max(q.normalised_mean, q.normalised_std) for q in full.quantities), default=math.nan
+        (
+            max(v if math.isfinite(v) else math.inf for v in (q.normalised_mean, q.normalised_std))
+            for q in full.quantities
+        ),
+        default=math.nan,
     )
     jobs = [(dict(setting), selection_design(pool, profile, setting)) for setting in settings]
     run = functools.partial(
@@ -703,7 +764,7 @@ def study(
         pool_sizes=dict(zip(pool.zones, pool.sizes, strict=True)),
         full_margin=1.0 - largest,
         settings=results,
-        excluded=pool.excluded,
+        outliers=pool.outliers,
     )
 
 

@@ -271,6 +271,42 @@ def _check_measured(case: Case, section: Section, result: CaseCheck) -> None:
             f"{duration:.3f} s at {section.speed * 3.6:g} km/h"
         )
     result.problems.extend(_non_finite(where, measured, sorted(columns), "s"))
+    result.problems.extend(_implausible(case, where, measured))
+
+
+def _implausible(case: Case, where: str, measured: pd.DataFrame) -> list[str]:
+    """Measured samples outside the plausible signal range of a quantity they feed
+    (``plausible.signal`` of the profile, in the quantity's signal unit): each column's
+    first such sample, with its data row and time."""
+    from railval.method2.plausibility import implausible_samples
+    from railval.units import factor
+
+    problems = []
+    seen: set[str] = set()
+    t = measured.index.to_numpy(dtype=float)
+    for qid, signal_ids in case.quantities.items():
+        q = case.profile.quantities[qid]
+        for sid in signal_ids:
+            spec = case.signals.get(sid)
+            if spec is None or spec.measured_column not in measured.columns:
+                continue
+            if spec.measured_column in seen:
+                continue  # one problem a column
+            raw = pd.to_numeric(measured[spec.measured_column], errors="coerce")
+            values = raw.to_numpy(dtype=float) * factor(spec.measured_unit, q.signal_unit)
+            finite = np.isfinite(values)  # missing values are reported on their own
+            bad = np.flatnonzero(implausible_samples(q, values) & finite)
+            if bad.size:
+                low, high = q.signal_plausible_range()
+                i = int(bad[0])
+                problems.append(
+                    f"{where}: column {spec.measured_column}: {bad.size} sample(s) outside "
+                    f"the plausible range [{low:g}, {high:g}] {q.signal_unit} of {q.symbol} "
+                    f"signals (profile: quantities.{qid}.plausible.signal), first at data "
+                    f"row {i + 1} (time_s {t[i]:g}): {raw.iloc[i]:g} {spec.measured_unit}"
+                )
+                seen.add(spec.measured_column)
+    return problems
 
 
 def design_table(case: Case) -> pd.DataFrame:

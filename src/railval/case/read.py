@@ -327,9 +327,12 @@ def _section(row: Any, columns: Any) -> Section:
         return float(row[column]) if column in columns and not pd.isna(row[column]) else None
 
     radius_text = str(row["radius_m"]).strip()
+    zone = float(row["zone"])
+    if not zone.is_integer():
+        raise ValueError(f"zone must be a whole number (a zone of the profile), got {zone:g}")
     return Section(
         id=str(row["id"]),
-        zone=int(row["zone"]),
+        zone=int(zone),
         start_m=float(row["start_m"]),
         end_m=float(row["end_m"]),
         speed=float(row["speed_kmh"]) / 3.6,

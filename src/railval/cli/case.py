@@ -159,17 +159,20 @@ def run(
     raise typer.Exit(ExitCode.OK if result.method2.verdict == "validated" else ExitCode.FAILED)
 
 
-def _normalised(x: float) -> str:
-    """A normalised value, green when within its limit."""
-    color = "green" if x <= 1 else "red"
-    return f"[{color}]{x:.2f}[/]"
+def _normalised(x: float, flagged: bool = False) -> str:
+    """A normalised value, green when within its limit (and no value is implausible)."""
+    from railval.method2.result import display_normalised
+
+    color = "green" if x <= 1 and not flagged else "red"
+    return f"[{color}]{display_normalised(x)}[/]"
 
 
 def _to_limit(x: float, limit: float) -> str:
     """A mean or std to 1 % of its limit or finer, without "-0.00"."""
+    from railval.method2.result import display_fixed
+
     decimals = max(0, 2 - math.floor(math.log10(limit))) if limit > 0 else 3
-    text = f"{x:.{decimals}f}"
-    return text.lstrip("-") if float(text) == 0 else text
+    return display_fixed(x, decimals)
 
 
 def render(result) -> None:  # type: ignore[no-untyped-def]
@@ -198,17 +201,29 @@ def render(result) -> None:  # type: ignore[no-untyped-def]
         table.add_column(column, justify="left" if column == "quantity" else "right")
     for s in m2.quantities:
         status = s.limit_status if s.limit_status != "provisional" else "[yellow]provisional[/]"
+        label = quantity_label(s.symbol, s.unit)
+        if s.implausible:
+            label += f" [bold red]! {s.implausible}[/]"
         table.add_row(
-            quantity_label(s.symbol, s.unit),
+            label,
             str(s.n),
             _to_limit(s.mean, s.limit_mean),
             _to_limit(s.std, s.limit_std),
             f"{s.limit_mean:g}, {s.limit_std:g}",
-            _normalised(s.normalised_mean),
-            _normalised(s.normalised_std),
+            _normalised(s.normalised_mean, bool(s.implausible)),
+            _normalised(s.normalised_std, bool(s.implausible)),
             status,
         )
     console.print(table)
+    flagged = [s for s in m2.quantities if s.implausible]
+    if flagged:
+        console.print(
+            "[bold red]! implausible values[/] (not finite, or outside the profile's "
+            "plausible range; each named below): "
+            + escape(", ".join(f"{s.symbol} {s.implausible}" for s in flagged))
+            + "; such a quantity fails and the verdict cannot be validated",
+            highlight=False,
+        )
     zones = compact_table("Sections per zone")
     zones.add_column("zone")
     zones.add_column("sections", justify="right")

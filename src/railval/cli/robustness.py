@@ -171,10 +171,11 @@ def _render(studies: list[Any]) -> None:
             f"{s.full_margin:+.2f} (1 - largest normalised value)",
             highlight=False,
         )
-        if s.excluded:
+        if s.outliers:
             err_console.print(
-                f"  [yellow]note:[/] left out (a value missing or not finite): "
-                f"{escape(', '.join(s.excluded))}",
+                "  [yellow]note:[/] sections with a value that fails its quantity in every "
+                "combination holding it (missing, not finite, implausible or too far off; "
+                f"kept in the pool, counted as 'outlier'): {escape(', '.join(s.outliers))}",
                 highlight=False,
             )
         for setting in s.settings:

@@ -16,7 +16,7 @@ from railval.method2.result import COLUMNS, Finding
 from railval.profile import Profile, Quantity
 
 
-def _check_table(table: pd.DataFrame) -> pd.DataFrame:
+def _check_table(table: pd.DataFrame, profile: Profile | None = None) -> pd.DataFrame:
     missing = [c for c in COLUMNS if c not in table.columns]
     if missing:
         raise InputError(f"characteristic-value table lacks column(s) {', '.join(missing)}")
@@ -26,8 +26,26 @@ def _check_table(table: pd.DataFrame) -> pd.DataFrame:
     out["zone"] = pd.to_numeric(out["zone"], errors="coerce")
     if out["zone"].isna().any():
         raise InputError("characteristic-value table has rows without a numeric zone")
+    if profile is not None:
+        _check_zones(out, profile)
     out["zone"] = out["zone"].astype(int)
     return out
+
+
+def _check_zones(rows: pd.DataFrame, profile: Profile) -> None:
+    """Every zone a zone of the profile, as a whole number (``2.5`` is not zone 2)."""
+    problems = []
+    for zone in sorted(set(rows["zone"])):
+        if zone in profile.zones and float(zone).is_integer():
+            continue
+        sections = sorted(set(rows.loc[rows["zone"] == zone, "section"].astype(str)))
+        problems.append(
+            f"zone {zone:g} (section(s) {', '.join(sections)}) is not a zone of profile "
+            f"{profile.id} (zones {', '.join(map(str, profile.zones))})"
+        )
+    if problems:
+        raise InputError("characteristic values in zones the profile does not define",
+                         problems=problems)  # fmt: skip
 
 
 def _design_of_quantity(q: Quantity, rows: pd.DataFrame, profile: Profile) -> list[Finding]:

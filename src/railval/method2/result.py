@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -52,7 +53,11 @@ class QuantityScore:
     normalised_mean, normalised_std
         ``|mean| / limit_mean`` and ``std / limit_std``. [-]
     passed
-        Both normalised values <= 1; ``None`` when they could not be computed.
+        Both normalised values <= 1 and no value implausible; ``None`` when they could
+        not be computed.
+    implausible
+        Values that are not finite or outside the quantity's plausible range (each
+        named in a finding); the quantity cannot pass while any is present.
     """
 
     quantity: str
@@ -69,6 +74,7 @@ class QuantityScore:
     normalised_mean: float
     normalised_std: float
     passed: bool | None
+    implausible: int = 0
 
 
 @dataclass(frozen=True)
@@ -112,6 +118,27 @@ class Method2Result:
     def to_csv(self, path: str | Path) -> None:
         """Write the per-quantity table as tidy CSV (atomically)."""
         write_csv_atomic(self.summary_frame().set_index("quantity"), path)
+
+
+def display_normalised(x: float | None) -> str:
+    """A normalised value for a table: 2 decimals up to 999, then in exponent form;
+    ``not finite`` for a value that is not (``None`` in method2.json)."""
+    if x is None or not math.isfinite(x):
+        return "not finite"
+    return f"{x:.2f}" if abs(x) < 1000 else f"{x:.2e}"
+
+
+def display_fixed(x: float | None, decimals: int) -> str:
+    """``x`` with ``decimals`` decimals, without "-0.000"; exponent form beyond 1e6 and
+    ``not finite`` / ``-`` (missing) where there is no number to show."""
+    if x is None:
+        return "-"
+    if not math.isfinite(x):
+        return "not finite"
+    if abs(x) >= 1e6:
+        return f"{x:.3e}"
+    text = f"{x:.{decimals}f}"
+    return text.lstrip("-") if float(text) == 0 else text
 
 
 def scores_by_quantity(result: Method2Result) -> Mapping[str, QuantityScore]:

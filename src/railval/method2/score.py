@@ -11,8 +11,14 @@ import numpy as np
 import pandas as pd
 
 from railval.method2.design import _check_table, design_findings
+from railval.method2.plausibility import implausible
 from railval.method2.result import Finding, Method2Result, QuantityScore, Verdict
 from railval.profile import Profile, Quantity
+
+
+def limit_scale(limit: float) -> float:
+    """The power of two nearest above ``limit`` (dividing by it is exact)."""
+    return math.ldexp(1.0, math.frexp(limit)[1]) if 0 < limit < math.inf else 1.0
 
 
 def _weaker(a: str, b: str) -> str:
@@ -39,17 +45,39 @@ def _score_quantity(
             )
         )
     rows = rows.drop(bad.index)
+    flagged = rows[implausible(q, rows["simulated"]) | implausible(q, rows["measured"])]
+    low, high = q.plausible_range()
+    for _, r in flagged.iterrows():
+        findings.append(
+            Finding(
+                "warning",
+                "implausible_value",
+                f"{q.symbol}: section {r['section']}, signal {r['signal']}: simulated "
+                f"{r['simulated']:.6g} / measured {r['measured']:.6g} {q.unit} is outside the "
+                f"plausible range [{low:g}, {high:g}] (plausible.characteristic): the "
+                "quantity fails whatever its statistics",
+                q.id,
+                int(r["zone"]),
+            )
+        )
     per_zone = {z: int(rows.loc[rows["zone"] == z, "section"].nunique()) for z in zones}
     signals = int(rows["signal"].nunique())
-    differences = (rows["simulated"] - rows["measured"]).to_numpy()
+    with np.errstate(all="ignore"):  # a difference of huge values may overflow: it fails
+        differences = (rows["simulated"] - rows["measured"]).to_numpy(dtype=float)
     n = differences.size
     ddof = design.std_ddof.value
-    if n > ddof:
-        mean = float(np.mean(differences))
-        std = float(np.std(differences, ddof=ddof))
-    else:
-        mean = float(np.mean(differences)) if n else math.nan
-        std = math.nan
+    # in units of a power of two near the std limit (an exact scaling): the squares of
+    # the standard deviation neither underflow nor overflow at any magnitude of the
+    # quantity's unit
+    scale = limit_scale(q.limit_std.value)
+    with np.errstate(all="ignore"):  # huge values overflow to inf: they fail below
+        scaled = differences / scale
+        mean_scaled = float(np.mean(scaled)) if n else math.nan
+        std_scaled = float(np.std(scaled, ddof=ddof)) if n > ddof else math.nan
+        mean, std = mean_scaled * scale, std_scaled * scale
+        norm_mean = abs(mean_scaled) * (scale / q.limit_mean.value)
+        norm_std = std_scaled * (scale / q.limit_std.value)
+    if not n > ddof:
         findings.append(
             Finding(
                 "error",
@@ -58,13 +86,12 @@ def _score_quantity(
                 q.id,
             )
         )
-    norm_mean = abs(mean) / q.limit_mean.value
-    norm_std = std / q.limit_std.value
-    passed = (
-        None
-        if not (math.isfinite(norm_mean) and math.isfinite(norm_std))
-        else bool(norm_mean <= 1.0 and norm_std <= 1.0)
-    )
+    if not flagged.empty:
+        passed: bool | None = False  # an implausible value: fails whatever the statistics
+    elif not (math.isfinite(norm_mean) and math.isfinite(norm_std)):
+        passed = None
+    else:
+        passed = bool(norm_mean <= 1.0 and norm_std <= 1.0)
     return QuantityScore(
         quantity=q.id,
         symbol=q.symbol,
@@ -80,6 +107,7 @@ def _score_quantity(
         normalised_mean=norm_mean,
         normalised_std=norm_std,
         passed=passed,
+        implausible=len(flagged) + len(bad),
     )
 
 
@@ -104,15 +132,18 @@ def score(
     -------
     Method2Result
         Per-quantity scores, every finding, and the verdict: ``incomplete`` when any
-        finding is an error, else ``validated`` exactly when every normalised value is
-        <= 1, else ``not validated``.
+        finding is an error (e.g. a value missing or not finite), else ``validated``
+        exactly when every normalised value is <= 1 and no value is implausible (outside
+        the quantity's ``plausible.characteristic`` range: a warning finding naming the
+        section and signal, and the quantity fails), else ``not validated``.
 
     Raises
     ------
     InputError
-        The table lacks a required column or has rows without a zone.
+        The table lacks a required column, has rows without a zone or with a zone the
+        profile does not define.
     """
-    rows = _check_table(table)
+    rows = _check_table(table, profile)
     findings = [
         Finding("error", "section_failed", f"section {sid} could not be simulated: {reason}")
         for sid, reason in sorted((failed or {}).items())
