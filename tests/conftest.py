@@ -45,6 +45,17 @@ def ball_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return _build_all(tmp_path_factory.mktemp("ball"), "BouncingBall")
 
 
+@pytest.fixture(scope="session")
+def staircase_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The event test FMU (time events, state events, a discrete input), FMI 2.0 and
+    3.0, and ``fixed``: its FMI 2.0 build that cannot vary its communication step."""
+    out = tmp_path_factory.mktemp("staircase")
+    fmus = _build_all(out, "Staircase")
+    source = FMU_SOURCES / "StaircaseFixedStep_fmi2"
+    fmus["fixed"] = build_fmu(source, out / "StaircaseFixedStep_fmi2.fmu").fmu
+    return fmus
+
+
 @pytest.fixture(params=VERSIONS)
 def msd_fmu(request: pytest.FixtureRequest, built_fmus: dict[str, Path]) -> Path:
     """The test FMU, once for FMI 2.0 and once for FMI 3.0."""

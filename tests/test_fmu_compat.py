@@ -128,9 +128,8 @@ def test_cs_feedthrough_output_sees_its_own_input(quirk_fmus: dict[str, Path], e
 def test_cs_engines_bit_identical_with_continuous_and_discrete_inputs(
     quirk_fmus: dict[str, Path],
 ) -> None:
-    """With the discrete change on a communication point; off the grid FMPy inserts a
-    communication point at the change, railval's native engine holds the input until
-    the next point (see docs/fmu-runner.md)."""
+    """With the discrete change on a communication point; off the grid both engines
+    insert a communication point at the change (see docs/fmu-runner.md)."""
     runs = {}
     for engine in ENGINES:
         with Fmu(quirk_fmus["CsOnly"], engine=engine) as fmu:
@@ -157,16 +156,24 @@ def test_discrete_input_in_model_exchange_is_set_at_events_only(
     np.testing.assert_allclose(result.signals["y"], 2 * T + (T >= 0.5 - 1e-12), atol=1e-12)
 
 
-def test_discrete_input_in_co_simulation_is_held_over_the_step(
-    quirk_fmus: dict[str, Path],
+@pytest.mark.parametrize("engine", ENGINES)
+def test_discrete_input_in_co_simulation_takes_its_value_at_its_own_instant(
+    quirk_fmus: dict[str, Path], engine: str
 ) -> None:
-    """ud steps at 0.55 s, inside the 0.5 .. 0.6 s step: held at 0 over that step (linear
-    interpolation would have set 0.5 at 0.5 s)."""
-    with Fmu(quirk_fmus["CsOnly"], engine="native") as fmu:
+    """ud steps at 0.55 s, inside the 0.5 .. 0.6 s step: both engines add a
+    communication point at 0.55 s (railval's semantics of discrete inputs; FMPy does the
+    same), so the step 0.55 .. 0.6 s sees ud = 1 (before, engine native held ud = 0 over
+    the whole step and the engines differed by 0.05)."""
+    with Fmu(quirk_fmus["CsOnly"], engine=engine) as fmu:
         result = fmu.simulate(ramp_and_step(0.55), stop_time=1.0, output_interval=0.1)
-    u, ud = T, (T >= 0.55).astype(float)  # ud at each communication point
-    expected = T + np.concatenate([[0.0], np.cumsum((u + ud)[:-1] * 0.1)])
-    np.testing.assert_allclose(result.signals["x"], expected, atol=1e-12)
+    points = np.round(np.append(np.arange(0.0, 1.05, 0.1), 0.55), 12)
+    points.sort()
+    x, expected = 0.0, {0.0: 0.0}
+    for t, t_next in zip(points[:-1], points[1:], strict=True):
+        x += (t + float(t >= 0.55)) * (t_next - t)  # explicit Euler on u + ud at the start
+        expected[round(float(t_next), 12)] = x
+    want = T + np.array([expected[round(float(t), 12)] for t in T])
+    np.testing.assert_allclose(result.signals["x"], want, atol=1e-12)
 
 
 # -- variable types ----------------------------------------------------------------------

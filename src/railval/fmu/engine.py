@@ -139,3 +139,17 @@ def register(cls: type[Engine]) -> type[Engine]:
 def engine_names() -> Sequence[str]:
     """Names of the available engines."""
     return tuple(ENGINES)
+
+
+def discrete_changes(spec: RunSpec) -> np.ndarray:
+    """Times after the start, up to and including the stop time, at which a discrete
+    input changes value (the value at the stop time is the one after its change, as at
+    every event instant)."""
+    if not spec.discrete_inputs or spec.input_time is None:
+        return np.empty(0)
+    change = np.zeros(spec.input_time.size - 1, dtype=bool)
+    for name in spec.discrete_inputs:
+        change |= np.diff(spec.input_values[name]) != 0
+    times = np.unique(spec.input_time[1:][change])
+    eps = 1e-12 * max(1.0, abs(spec.stop_time))
+    return times[(times > spec.start_time) & (times <= spec.stop_time + eps)]

@@ -35,7 +35,7 @@ from railval.fmu import binding
 from railval.fmu import native_kernels as nk
 from railval.fmu import sundials as sd
 from railval.fmu.description import Interface
-from railval.fmu.engine import RawResult, Reuse, RunSpec, register
+from railval.fmu.engine import RawResult, Reuse, RunSpec, discrete_changes, register
 from railval.fmu.fmpy_engine import FmpyEngine
 from railval.fmu.newton_solver import StructuredSolver
 from railval.fmu.package import FmuPackage
@@ -79,17 +79,6 @@ def held(times: np.ndarray, values: np.ndarray, t: float) -> float:
     stamp), with FMPy's ``isclose`` tolerance at sample times."""
     k = int(np.searchsorted(times, t + 1e-9 * max(1.0, abs(t)), side="right")) - 1
     return float(values[max(k, 0)])
-
-
-def _discrete_changes(spec: RunSpec) -> np.ndarray:
-    """Times inside the run at which a discrete input changes value."""
-    if not spec.discrete_inputs or spec.input_time is None:
-        return np.empty(0)
-    change = np.zeros(spec.input_time.size - 1, dtype=bool)
-    for name in spec.discrete_inputs:
-        change |= np.diff(spec.input_values[name]) != 0
-    times = np.unique(spec.input_time[1:][change])
-    return times[(times > spec.start_time) & (times < spec.stop_time)]
 
 
 class _ExtraOutputs:
@@ -366,6 +355,17 @@ class NativeEngine(FmpyEngine):
             )
         out[0] = self._get_outputs([int(v) for v in out_vr])
         extra.record(0)
+        changes = discrete_changes(spec)
+        sub = spec.output_interval / n_sub
+        k = np.round((changes - spec.start_time) / sub)
+        eps = 1e-9 * max(1.0, abs(spec.stop_time))
+        off_grid = changes[np.abs(spec.start_time + k * sub - changes) > eps]
+        if off_grid.size and self._variable_steps():
+            # a discrete input takes each new value at its own instant: communication
+            # points there too, as FMPy adds them (a Python loop; the compiled one has a
+            # fixed step)
+            self._run_cs_split(spec, buf, out, out_vr, n_out, n_sub, off_grid, extra)
+            return
         flags = np.zeros(4, dtype=np.int64)
         # with outputs the compiled loop cannot read, it returns after every output point
         chunk = 1 if extra.names else n_out
@@ -391,6 +391,56 @@ class NativeEngine(FmpyEngine):
                 extra.record(row)
             i = done
         self._instance.terminate()
+
+    def _variable_steps(self) -> bool:
+        cs = self.package.model_description.coSimulation
+        return bool(cs is not None and cs.canHandleVariableCommunicationStepSize)
+
+    def _run_cs_split(
+        self,
+        spec: RunSpec,
+        buf: np.ndarray,
+        out: np.ndarray,
+        out_vr: np.ndarray,
+        n_out: int,
+        n_sub: int,
+        changes: np.ndarray,
+        extra: _ExtraOutputs,
+    ) -> None:
+        """Co-Simulation with communication points at the regular sub-steps and at every
+        discrete-input change between them: inputs set at each point's start (discrete
+        ones after their change there), and again at each output point before its
+        outputs are read (direct feedthrough), as the compiled loop does."""
+        fmu = self._instance
+        sub = spec.output_interval / n_sub
+        regular = spec.start_time + sub * np.arange(n_out * n_sub + 1)
+        regular = regular[regular < spec.stop_time]
+        points = np.unique(np.concatenate([regular, changes, [spec.stop_time]]))
+        points = points[(points >= spec.start_time) & (points <= spec.stop_time)]
+        row_of: dict[int, int] = {}
+        for output_row in range(1, n_out + 1):
+            t_row = min(spec.start_time + output_row * spec.output_interval, spec.stop_time)
+            row_of[int(np.argmin(np.abs(points - t_row)))] = output_row
+        out_list = [int(v) for v in out_vr]
+        recorded = 1
+        for i in range(points.size - 1):
+            t, t_next = float(points[i]), float(points[i + 1])
+            self._apply_inputs(spec, buf, t)
+            try:
+                result = fmu.doStep(currentCommunicationPoint=t, communicationStepSize=t_next - t)
+            except Exception as exc:  # FMI 2: a discard is the FMU ending the run
+                if getattr(exc, "status", None) == 2 and not self._fmi3:
+                    raise _Terminated("fmi2DoStep (fmi2Discard)", t, recorded) from exc
+                raise
+            if self._fmi3 and result[1]:  # terminateSimulation
+                raise _Terminated("fmi3DoStep", float(result[3]), recorded)
+            row = row_of.get(i + 1)
+            if row is not None:
+                self._apply_inputs(spec, buf, t_next)
+                out[row] = self._get_outputs(out_list)
+                extra.record(row)
+                recorded = row + 1
+        fmu.terminate()
 
     def _cs_terminated(
         self,
@@ -441,7 +491,7 @@ class NativeEngine(FmpyEngine):
         out[0] = self._get_outputs(out_list)
         extra.record(0)
         # discrete inputs change only at events: the sample times where one changes
-        input_events = _discrete_changes(spec)
+        input_events = discrete_changes(spec)
         recorded = 1
         h = buf[: nk.HEADER].view(np.int64)
         ns = int(h[nk.H_NS])
@@ -539,13 +589,12 @@ class NativeEngine(FmpyEngine):
                         raise _Terminated("event update", t, recorded)
                     fmu.enterContinuousTimeMode()
                     self._read_states(y)
-                    at = j if flag == 2 else j - 1  # the output row at t, if any
-                    if (
-                        (flag == 2 or input_event)
-                        and 0 <= at < targets.size
-                        and rows[at] >= 0
-                        and abs(t - targets[at]) <= eps
-                    ):
+                    # the output row at t, if any, is recorded again after the event
+                    # (FMI: the value at an event instant is the value after it), for
+                    # every kind of event: state (flag 2: targets[j] not yet reached),
+                    # time, input and step events (targets[j - 1] reached at t)
+                    at = j if flag == 2 else j - 1
+                    if 0 <= at < targets.size and rows[at] >= 0 and abs(t - targets[at]) <= eps:
                         # outputs at an event instant: after the event (right-continuous)
                         out[rows[at]] = self._get_outputs(out_list)
                         extra.record(int(rows[at]))

@@ -31,7 +31,15 @@ from railval.fmu import binding
 from railval.fmu import fmpy_engine as _fmpy_engine  # noqa: F401 - registers engine "fmpy"
 from railval.fmu import native_engine as _native_engine  # noqa: F401 - registers "native"
 from railval.fmu.description import FmuDescription, Interface, Variable
-from railval.fmu.engine import ENGINES, REUSE_POLICIES, Engine, RawResult, Reuse, RunSpec
+from railval.fmu.engine import (
+    ENGINES,
+    REUSE_POLICIES,
+    Engine,
+    RawResult,
+    Reuse,
+    RunSpec,
+    discrete_changes,
+)
 from railval.fmu.package import FmuPackage
 
 log = logging.getLogger(__name__)
@@ -412,6 +420,7 @@ class Fmu:
             max_step=max_step,
             communication_step=communication_step,
         )
+        warnings += self._discrete_input_warnings(spec)
         raw = self._run(spec)
         terminated_at = self._check_result(raw, spec, strict=strict)
         if terminated_at is not None:
@@ -439,6 +448,39 @@ class Fmu:
             warnings=tuple(warnings),
             terminated_at=terminated_at,
         )
+
+    def _discrete_input_warnings(self, spec: RunSpec) -> list[str]:
+        """Where the semantics of discrete inputs (each new sample value from its own
+        instant on: an event there in Model Exchange, a communication point there in
+        Co-Simulation) cannot be honoured: a Co-Simulation FMU that cannot vary its
+        communication step, with a discrete input changing between communication
+        points. Both engines then give it each value from the next communication point
+        on; the warning names the inputs."""
+        if self.interface != "CoSimulation" or not spec.discrete_inputs:
+            return []
+        cs = self.package.model_description.coSimulation
+        if cs is not None and cs.canHandleVariableCommunicationStepSize:
+            return []
+        step = spec.output_interval
+        if self._engine.name == "native" and spec.communication_step:
+            step = spec.communication_step
+        late = []
+        for name in spec.discrete_inputs:
+            one = RunSpec(**{**vars(spec), "discrete_inputs": (name,)})
+            changes = discrete_changes(one)
+            k = np.round((changes - spec.start_time) / step)
+            off = np.abs(spec.start_time + k * step - changes) > 1e-9 * max(1.0, spec.stop_time)
+            if off.any():
+                late.append(f"{name} (first at t = {changes[off][0]:.6g} s)")
+        if not late:
+            return []
+        return [
+            "discrete input(s) change between communication points and the FMU cannot vary "
+            "its communication step (canHandleVariableCommunicationStepSize is false): "
+            + ", ".join(late)
+            + f"; the FMU sees each new value only from the next communication point "
+            f"(every {step:g} s) on"
+        ]
 
     def _run(self, spec: RunSpec) -> RawResult:
         """One run under the reuse policy; the first run under ``reset`` is the self-test."""

@@ -45,7 +45,9 @@ def _score_quantity(
             )
         )
     rows = rows.drop(bad.index)
-    flagged = rows[implausible(q, rows["simulated"]) | implausible(q, rows["measured"])]
+    flagged = rows[
+        implausible(q, rows["simulated"].to_numpy()) | implausible(q, rows["measured"].to_numpy())
+    ]
     low, high = q.plausible_range()
     for _, r in flagged.iterrows():
         findings.append(

@@ -1,0 +1,1 @@
+../../../../fmus/common/fmi2_wrapper.c

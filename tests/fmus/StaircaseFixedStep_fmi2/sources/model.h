@@ -1,0 +1,1 @@
+../../staircase/model.h

@@ -1,0 +1,1 @@
+../../../../fmus/common/railval_core.c

@@ -1,0 +1,1 @@
+../../../../fmus/common/fmi3_wrapper.c
