@@ -26,6 +26,7 @@ cant_deficiency_mm = [0.0, 130.0, 130.0, 130.0]
 speed_kmh_zone1 = 160.0
 section_length_m = [250.0, 250.0, 100.0, 100.0]
 lead_in_m = 120.0
+lead_out_m = 135.0
 output_rate_hz = 100.0
 irregularity = "low"
 

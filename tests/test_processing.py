@@ -275,3 +275,54 @@ def test_several_signals_at_once_give_each_signals_own_value() -> None:
     ]
     assert together == alone
     assert len({v for v in alone}) == len(alone)  # the pairs really differ
+
+
+# -- section ends ----------------------------------------------------------------------
+
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # no numpy warning reaches the user
+def test_one_sample_more_or_less_at_either_end_changes_no_value_of_the_demo() -> None:
+    """The demo case (lead-in 150 m, lead-out 140 m, measured files from -3 s to the end
+    of the lead-out): removing the first or the last sample of every simulated and of
+    every measured signal changes no characteristic value by more than 1e-3 of its
+    quantity's (smaller) limit. Before the filter margins, removing the last measured
+    sample moved the bogie's ÿ+ rms of Z3S02 from 0.177 to 0.214 m/s² (0.13 of a
+    limit)."""
+    import dataclasses
+    from pathlib import Path
+
+    from railval.case import load_case, read_measured
+    from railval.characteristic import section_values
+    from railval.fmu import Fmu
+    from railval.simulation import prepare_fmu, simulate_section
+
+    case = load_case(Path(__file__).parents[1] / "cases" / "coach-demo")
+    assert case.lead_out_m > 0 and case.profile.design.filter_margin_s.value == 3.0
+
+    def trimmed(run, part):  # type: ignore[no-untyped-def]
+        return dataclasses.replace(
+            run, time=run.time[part], outputs={k: v[part] for k, v in run.outputs.items()}
+        )
+
+    worst = 0.0
+    with Fmu(prepare_fmu(case), **case.fmu_options()) as fmu:
+        for section in case.sections:
+            run, frame = simulate_section(case, section, fmu), read_measured(case, section)
+            assert frame.index[0] < -2.9 and frame.index[-1] > section.duration_s + 2.9
+            base, _ = section_values(case, section, run, frame)
+            variants = [
+                (run, frame.iloc[1:]),
+                (run, frame.iloc[:-1]),
+                (trimmed(run, slice(1, None)), frame),
+                (trimmed(run, slice(None, -1)), frame),
+            ]
+            for r, f in variants:
+                rows, _ = section_values(case, section, r, f)
+                for a, b in zip(base, rows, strict=True):
+                    q = case.profile.quantities[str(a["quantity"])]
+                    limit = min(q.limit_mean.value, q.limit_std.value)
+                    for column in ("simulated", "measured"):
+                        change = abs(float(a[column]) - float(b[column])) / limit
+                        assert change <= 1e-3, (section.id, a["signal"], column, change)
+                        worst = max(worst, change)
+    assert worst > 0  # the variants did reach the filters

@@ -98,6 +98,7 @@ def characteristic_values(
     percentile_method: str = "linear",
     profile: Profile | None = None,
     context: str = "",
+    window: slice | None = None,
 ) -> list[float]:
     """:func:`characteristic_value` of several signals of one section, sampled alike.
 
@@ -112,6 +113,10 @@ def characteristic_values(
         ``(quantity, values)`` pairs, as for :func:`characteristic_value`.
     sample_rate, speed_m_s, percentile_method, profile, context
         As for :func:`characteristic_value` (``context`` names the section).
+    window
+        The samples of the section proper: each signal is filtered whole (margins
+        before and after the section included, so that the filters' edge transients
+        fall there) and reduced over ``window`` only. Default: all samples.
 
     Returns
     -------
@@ -119,9 +124,11 @@ def characteristic_values(
         One characteristic value per pair, in its quantity's unit, in order.
     """
     arrays = [np.asarray(values, dtype=float) for _, values in signals]
+    window = window if window is not None else slice(None)
     groups: dict[tuple[object, ...], list[int]] = {}
     for i, ((quantity, _), y) in enumerate(zip(signals, arrays, strict=True)):
-        _check(y, sample_rate, speed_m_s, quantity, profile, None, context or quantity.id)
+        where = context or quantity.id
+        _check(y[window], sample_rate, speed_m_s, quantity, profile, None, where)
         f = quantity.filter
         key = (f.type.value, tuple(f.cutoff_hz.value), f.order.value, f.zero_phase.value, y.size)
         groups.setdefault(key, []).append(i)
@@ -132,7 +139,9 @@ def characteristic_values(
         for i, row in zip(members, rows, strict=True):
             filtered[i] = row
     return [
-        _reduce(y, sample_rate, speed_m_s, quantity, percentile_method, context or quantity.id)
+        _reduce(
+            y[window], sample_rate, speed_m_s, quantity, percentile_method, context or quantity.id
+        )
         for (quantity, _), y in zip(signals, filtered, strict=True)
     ]
 
@@ -207,7 +216,12 @@ def section_values(
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", StandardComplianceWarning)
         rows = _section_rows(case, section, run, frame)
-    return rows, [str(w.message) for w in caught]
+    for w in caught:  # anything else is no standard-compliance finding: raised again
+        if not issubclass(w.category, StandardComplianceWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return rows, [
+        str(w.message) for w in caught if issubclass(w.category, StandardComplianceWarning)
+    ]
 
 
 def assemble(case: Case, values: Mapping[str, SectionValues]) -> tuple[pd.DataFrame, list[str]]:
@@ -229,9 +243,18 @@ def _section_rows(
     profile = case.profile
     duration = section.duration_s
     t_m = frame.index.to_numpy(dtype=float)
-    in_section = (t_m >= -1e-9) & (t_m <= duration + 1e-9)
     rate_m = 1.0 / float(np.median(np.diff(t_m)))
-    sim_in_section = run.time <= duration + 1e-9  # the same window as measured
+    # the section proper, 0 .. duration, of signals filtered whole: the simulated lead-in
+    # and lead-out, and whatever margins the measured file has, take the filters' edge
+    # transients (docs/processing.md)
+    margin = float(profile.design.filter_margin_s.value)
+    used = [case.signals[sid] for qid, ids in case.quantities.items() for sid in ids]
+    extent_m = filter_extent(
+        t_m, duration, margin, [frame[s.measured_column].to_numpy(dtype=float) for s in used]
+    )
+    extent_s = filter_extent(run.time, duration, margin, [s.simulated(run.outputs) for s in used])
+    window_m = _window(t_m[extent_m], duration)
+    window_s = _window(run.time[extent_s], duration)
     zone = profile.zones.get(section.zone)
     # once per section, on the section as run (the sampled window)
     compliance.enforce(
@@ -246,9 +269,9 @@ def _section_rows(
             continue
         for sid in signal_ids:
             spec = case.signals[sid]
-            sim = spec.simulated(run.outputs)[sim_in_section]
+            sim = spec.simulated(run.outputs)[extent_s]
             sim_signals.append((q, sim * factor(spec.fmu_unit, q.signal_unit)))
-            meas = frame[spec.measured_column].to_numpy(dtype=float)[in_section]
+            meas = frame[spec.measured_column].to_numpy(dtype=float)[extent_m]
             meas_signals.append((q, meas * factor(spec.measured_unit, q.signal_unit)))
             keys.append((qid, sid, q.unit))
     common = dict(percentile_method=profile.design.percentile_method.value, profile=profile)
@@ -257,6 +280,7 @@ def _section_rows(
         case.output_rate_hz,
         section.speed,
         context=f"section {section.id}, simulated signals",
+        window=window_s,
         **common,
     )
     measured_values = characteristic_values(
@@ -264,6 +288,7 @@ def _section_rows(
         rate_m,
         section.speed,
         context=f"section {section.id}, measured signals",
+        window=window_m,
         **common,
     )
     for (qid, sid, unit), s_value, m_value in zip(keys, simulated, measured_values, strict=True):
@@ -279,3 +304,33 @@ def _section_rows(
             }
         )
     return rows
+
+
+def _window(t: np.ndarray, duration: float) -> slice:
+    """The samples of ``t`` (ascending, from the section start) within 0 .. duration."""
+    lo = int(np.searchsorted(t, -1e-9, side="left"))
+    hi = int(np.searchsorted(t, duration + 1e-9, side="right"))
+    return slice(lo, hi)
+
+
+def filter_extent(
+    t: np.ndarray, duration: float, margin_s: float, signals: list[np.ndarray]
+) -> slice:
+    """The samples a section's signals are filtered over: the section (0 .. duration)
+    and up to ``margin_s`` before and after it, without the samples before the last and
+    after the first one that is not finite in any of ``signals`` outside the section
+    (e.g. a Y/Q at the first instant of a simulation, before the wheels carry load)."""
+    lo = int(np.searchsorted(t, -margin_s - 1e-9, side="left"))
+    hi = int(np.searchsorted(t, duration + margin_s + 1e-9, side="right"))
+    start = int(np.searchsorted(t, -1e-9, side="left"))
+    end = int(np.searchsorted(t, duration + 1e-9, side="right"))
+    if signals:
+        with np.errstate(invalid="ignore"):
+            bad = ~np.isfinite(np.vstack(signals)).all(axis=0)
+        before = np.flatnonzero(bad[lo:start])
+        after = np.flatnonzero(bad[end:hi])
+        if before.size:
+            lo += int(before[-1]) + 1
+        if after.size:
+            hi = end + int(after[0])
+    return slice(lo, hi)

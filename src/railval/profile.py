@@ -175,6 +175,7 @@ class Design:
     percentile_method: Sourced
     min_values_per_quantity: Sourced
     equal_sections_per_zone: Sourced
+    filter_margin_s: Sourced
 
 
 RULE_IDS = ("sampling_rate", "section_length", "cant_deficiency")
@@ -389,10 +390,17 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
             ("min_signals_per_quantity", int),
             ("std_ddof", int),
             ("percentile_method", str),
+            ("filter_margin_s", (int, float)),
             ("min_values_per_quantity", int),
             ("equal_sections_per_zone", str),
         )
     }
+    margin = design_values.get("filter_margin_s")
+    if margin is not None and isinstance(margin.value, int | float):
+        if not 0 <= margin.value < math.inf:
+            r.problems.append(
+                f"design.filter_margin_s: must be a finite number >= 0, got {margin.value}"
+            )
     rule = design_values.get("equal_sections_per_zone")
     if rule is not None and rule.value not in ("error", "warning"):
         r.problems.append(

@@ -218,11 +218,18 @@ def render_report(root: Path) -> str:
             }
             for k, v in signals.items()
         }
+        # the section proper (the archived signals hold the lead-in, lead-out and
+        # measured margins too, over which they were filtered)
+        duration = (float(row["end_m"]) - float(row["start_m"])) / (float(row["speed_kmh"]) / 3.6)
+        simulated = pd.read_parquet(sim_file)
+        simulated = simulated[(simulated.index >= -1e-9) & (simulated.index <= duration + 1e-9)]
+        if not measured.empty:
+            measured = measured[(measured.index >= -1e-9) & (measured.index <= duration + 1e-9)]
         plots.append(
             {
                 "id": sid,
                 "zone": int(row["zone"]),
-                "png": _section_plot(sid, pd.read_parquet(sim_file), measured, specs),
+                "png": _section_plot(sid, simulated, measured, specs),
             }
         )
     robustness_file = outputs / "robustness.json"

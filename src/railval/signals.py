@@ -37,9 +37,12 @@ class Butterworth:
     zero_phase: bool
 
     def apply(self, x: np.ndarray) -> np.ndarray:
-        """Filter ``x`` (zero-phase: forward-backward with edge padding)."""
+        """Filter ``x`` (zero-phase: forward-backward, the ends padded by even reflection:
+        a mirror of the signal continues its level, where scipy's default odd
+        reflection about the end sample starts the filter with a step of twice that
+        sample's deviation, an edge transient that one sample more or less changes)."""
         if self.zero_phase:
-            return sps.sosfiltfilt(self.sos, x)
+            return sps.sosfiltfilt(self.sos, x, padtype="even")
         return sps.sosfilt(self.sos, x)
 
     def gain(self, frequency_hz: np.ndarray, sample_rate: float) -> np.ndarray:

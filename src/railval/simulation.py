@@ -1,9 +1,11 @@
 """Simulation: one section through the FMU, and the FMU a case runs.
 
-Each wheelset sees the track at its own position (lead-in included, built by
-:mod:`railval.track`); the FMU gets the section's speed in its ``speed_parameter`` and
-the case's and section's start values; what comes back is the section proper, time
-from the section start, each output with the unit the FMU declares.
+Each wheelset sees the track at its own position (lead-in and lead-out included, built
+by :mod:`railval.track`); the FMU gets the section's speed in its ``speed_parameter``
+and the case's and section's start values; what comes back is the whole run, time from
+the section start (negative in the lead-in), each output with the unit the FMU
+declares: the processing filters it whole and evaluates the section proper, so that
+the filters' edge transients fall into the margins (``docs/processing.md``).
 """
 
 from __future__ import annotations
@@ -23,14 +25,15 @@ from railval.track import wheelset_inputs
 
 @dataclass(frozen=True)
 class SectionRun:
-    """One section's simulated outputs over the section proper.
+    """One section's simulated outputs, lead-in and lead-out included.
 
     Attributes
     ----------
     section
         Section id.
     time
-        Time from the section start. [s]
+        Time from the section start (the first output sample at or after it):
+        negative in the lead-in, beyond the section's duration in the lead-out. [s]
     outputs
         FMU output name -> samples (in ``units``).
     units
@@ -55,9 +58,10 @@ class SectionRun:
 def simulate_section(
     case: Case, section: Section, fmu: Any, track: pd.DataFrame | None = None
 ) -> SectionRun:
-    """Simulate one section (lead-in included) with an open :class:`railval.fmu.Fmu`
-    and keep the section proper; ``track`` (distance-indexed, as :func:`read_track`
-    gives it) when already read, else it is read from the case folder.
+    """Simulate one section (lead-in and lead-out included) with an open
+    :class:`railval.fmu.Fmu`, time from the section start; ``track`` (distance-indexed,
+    as :func:`read_track` gives it) when already read, else it is read from the case
+    folder.
 
     Raises
     ------
@@ -66,8 +70,11 @@ def simulate_section(
     """
     track = read_track(case, section) if track is None else track
     lead_in = case.lead_in_m
-    # one sample beyond the section's end, so the output grid covers all of it
-    duration = (lead_in + section.length_m) / section.speed + 1.0 / case.output_rate_hz
+    # one sample beyond the section's end (and its lead-out), so the output grid covers
+    # all of it
+    duration = (
+        lead_in + section.length_m + case.lead_out_m
+    ) / section.speed + 1.0 / case.output_rate_hz
     inputs = wheelset_inputs(
         track,
         section.speed,
@@ -88,11 +95,11 @@ def simulate_section(
     wall = time.perf_counter() - began
     signals = result.signals
     t = signals.index.to_numpy()
-    proper = t >= lead_in / section.speed - 1e-9
+    first = int(np.searchsorted(t, lead_in / section.speed - 1e-9))  # the section's start
     return SectionRun(
         section.id,
-        t[proper] - t[proper][0],
-        {c: signals[c].to_numpy()[proper] for c in signals.columns},
+        t - t[first],
+        {c: signals[c].to_numpy() for c in signals.columns},
         wall,
         tuple(f"FMU: {w}" for w in result.warnings),
         f"{result.engine} ({fmu.engine_reason})",

@@ -21,6 +21,7 @@ import pandas as pd
 from scipy import signal as sps
 
 from railval.case import Case, Section, load_case
+from railval.characteristic import filter_extent
 from railval.errors import InputError
 from railval.io import atomic_directory
 from railval.schema import Key, read_table, unknown_key
@@ -109,6 +110,7 @@ RECIPE_SCHEMA: dict[str, dict[str, Key]] = {
         "speed_kmh_zone1": Key(float, positive=True),
         "section_length_m": Key(list, check=_numbers),
         "lead_in_m": Key(float, minimum=0.0),
+        "lead_out_m": Key(float, 0.0, minimum=0.0),
         "output_rate_hz": Key(float, positive=True),
         "irregularity": Key(str, "low", choices=tuple(LEVELS)),
     },
@@ -204,9 +206,14 @@ def _sections(recipe: dict[str, Any], rng: np.random.Generator) -> list[dict[str
 
 
 def _track(
-    row: dict[str, Any], lead_in: float, margin: float, level: str, rng: np.random.Generator
+    row: dict[str, Any],
+    lead_in: float,
+    lead_out: float,
+    margin: float,
+    level: str,
+    rng: np.random.Generator,
 ) -> pd.DataFrame:
-    x = np.arange(row["start_m"] - lead_in - margin, row["end_m"] + 5.0, 0.25)
+    x = np.arange(row["start_m"] - lead_in - margin, row["end_m"] + lead_out + 5.0, 0.25)
     transition = (row["start_m"] - lead_in, row["start_m"] - lead_in + 60.0)
     kappa, cant = design_geometry(
         x, row["radius_m"], math.asin(row["cant_mm"] / 1500.0), transition
@@ -239,6 +246,7 @@ def _case_toml(recipe: dict[str, Any], fmu_rel: str, recipe_text: str) -> str:
         "",
         "[simulation]",
         f"lead_in_m = {float(r['lead_in_m'])!r}",
+        f"lead_out_m = {float(r['lead_out_m'])!r}",
         f"output_rate_hz = {float(r['output_rate_hz'])!r}",
         "",
         "[wheelsets]",
@@ -302,7 +310,7 @@ def synthesize_case(
         lead_in = float(r["lead_in_m"])
         margin = max(WHEELSETS[r["vehicle"]].values()) + 5.0
         for row in rows:
-            _track(row, lead_in, margin, r["irregularity"], rng).to_parquet(
+            _track(row, lead_in, float(r["lead_out_m"]), margin, r["irregularity"], rng).to_parquet(
                 partial / "track" / f"{row['id']}.parquet", index=False
             )
         fmu_rel = os.path.relpath(fmu_source, out)
@@ -333,9 +341,18 @@ def _measure(case: Case, recipe: dict[str, Any], rng: np.random.Generator, progr
             run = simulate_section(
                 truth_case, dataclasses.replace(section, start_values=values), fmu
             )
+            # the recording: the section and the processing's filter margin before it
+            # (the rest of the lead-in is the model settling from rest), and the lead-out
+            keep = filter_extent(
+                run.time,
+                section.duration_s,
+                float(case.profile.design.filter_margin_s.value),
+                [spec.simulated(run.outputs) for spec in case.signals.values()],
+            )
+            keep = slice(keep.start, None)  # the whole lead-out: a recording goes on
             columns = {}
             for sid, spec in case.signals.items():
-                sim = spec.simulated(run.outputs)
+                sim = spec.simulated(run.outputs)[keep]
                 noisy = sim + float(sensor.get("noise_fraction", 0.0)) * np.std(
                     sim
                 ) * rng.standard_normal(sim.size)
@@ -343,7 +360,7 @@ def _measure(case: Case, recipe: dict[str, Any], rng: np.random.Generator, progr
                 if sos is not None:
                     noisy = sps.sosfilt(sos, noisy - noisy[0]) + noisy[0]
                 columns[sid] = noisy
-            frame = pd.DataFrame(columns, index=pd.Index(run.time, name="time_s"))
+            frame = pd.DataFrame(columns, index=pd.Index(run.time[keep], name="time_s"))
             frame.reset_index().to_parquet(
                 case.root / "measured" / f"{section.id}.parquet", index=False
             )

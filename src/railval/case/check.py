@@ -208,11 +208,11 @@ def _check_track(case: Case, section: Section) -> list[str]:
             problems.append(f"{where}: gap of {gaps[k]:g} m in distance_m at {x[k]:g} m")
         need = (
             section.start_m - case.lead_in_m - max(case.wheelsets.values(), default=0.0),
-            section.end_m,
+            section.end_m + case.lead_out_m,
         )
         if x[0] > need[0] + 1e-6 or x[-1] < need[1] - 1e-6:
             problems.append(
-                f"{where}: covers {x[0]:g} .. {x[-1]:g} m but lead-in and section "
+                f"{where}: covers {x[0]:g} .. {x[-1]:g} m but lead-in, section and lead-out "
                 f"need {need[0]:g} .. {need[1]:g} m"
             )
     problems.extend(_non_finite(where, track, case.track_inputs, "m"))

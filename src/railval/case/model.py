@@ -44,10 +44,14 @@ class SignalSpec:
     fmu_divide_by: str | None = None
 
     def simulated(self, outputs: Mapping[str, np.ndarray]) -> np.ndarray:
-        """The simulated signal from FMU output arrays, in ``fmu_unit``."""
+        """The simulated signal from FMU output arrays, in ``fmu_unit``; a quotient is
+        not finite where its divisor is 0 (e.g. Y/Q at a simulation's first instant,
+        before the wheels carry load): the processing leaves such samples out of the
+        filter margins and fails a section that has them inside."""
         values = self.sign * outputs[self.fmu_output]
         if self.fmu_divide_by:
-            values = values / outputs[self.fmu_divide_by]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                values = values / outputs[self.fmu_divide_by]
         return values
 
 
@@ -113,6 +117,7 @@ class Case:
     validate_fmu: bool = True
     speed_parameter: str = "speed"
     profile_ref: str = ""  # as written in case.toml: a shipped name or a file in the case
+    lead_out_m: float = 0.0  # simulated beyond the section end, a filter margin [m]
 
     def fmu_options(self) -> dict[str, Any]:
         """Keyword arguments of :class:`railval.fmu.Fmu` for this case."""

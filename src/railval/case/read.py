@@ -54,6 +54,7 @@ CASE_SCHEMA: dict[str, dict[str, Key]] = {
     },
     "simulation": {
         "lead_in_m": Key(float, 150.0, minimum=0.0),
+        "lead_out_m": Key(float, 0.0, minimum=0.0),
         "output_rate_hz": Key(float, 200.0, positive=True),
     },
     "measured": {"mdf_raster_s": Key(float, None, positive=True)},
@@ -128,6 +129,7 @@ def load_case(root: str | Path) -> Case:
         engine=t["fmu"]["engine"],
         start_values=start_values,
         lead_in_m=t["simulation"]["lead_in_m"],
+        lead_out_m=t["simulation"]["lead_out_m"],
         output_rate_hz=t["simulation"]["output_rate_hz"],
         mdf_raster_s=t["measured"]["mdf_raster_s"],
         wheelsets=wheelsets,

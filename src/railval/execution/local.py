@@ -47,11 +47,11 @@ _WORKER: dict[str, Any] = {}
 
 def section_timeout(case: Case, section: Section, fixed_s: float | None = None) -> float:
     """Wall-clock limit of one section's run [s]: ``fixed_s`` when given, else 30 s plus
-    10 s per simulated second (lead-in included), generous for FMUs that run slower than
-    real time, and finite for one that never returns."""
+    10 s per simulated second (lead-in and lead-out included), generous for FMUs that
+    run slower than real time, and finite for one that never returns."""
     if fixed_s is not None:
         return fixed_s
-    simulated = (case.lead_in_m + section.length_m) / section.speed
+    simulated = (case.lead_in_m + section.length_m + case.lead_out_m) / section.speed
     return TIMEOUT_BASE_S + TIMEOUT_PER_SIMULATED_S * simulated
 
 
