@@ -261,3 +261,35 @@ def test_sections_with_non_finite_values_stay_and_fail_every_selection_holding_t
     without = table[table["section"] != "Z2S01"]
     reference = run_setting(build_pool(without, PROFILE), {1: 3, 2: 3, 3: 3, 4: 3}, exact=True)
     assert setting.share == pytest.approx(reference.share / 4, abs=1e-15)
+
+
+def test_chunked_enumeration_with_progress_gives_the_same_counts(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """--exact's progress scores the combinations in chunks: the same share, failures,
+    maxima and histogram quartiles as one call, and every chunk reported."""
+    import railval.robustness as robustness
+
+    pool = build_pool(pool_table({1: 8, 2: 8, 3: 8, 4: 8}, seed=2, spread=0.8), PROFILE)
+    setting = balanced_setting(pool)  # C(8, 3)^4 = 9,834,496 combinations
+    whole = run_setting(pool, setting, exact=True)
+    monkeypatch.setattr(robustness, "PROGRESS_CHUNK", 1_000_000)
+    reports: list[tuple[int, int]] = []
+    chunked = run_setting(pool, setting, exact=True, progress=lambda d, t: reports.append((d, t)))
+    assert chunked.share == whole.share and chunked.failures == whole.failures
+    assert chunked.box == whole.box
+    assert len(reports) == 10 and reports[-1] == (9_834_496, 9_834_496)
+
+
+def test_cli_exact_states_its_cost_and_refuses_beyond_the_bound(tmp_path: Path) -> None:
+    run = fake_run(tmp_path, pool_table({1: 25, 2: 25, 3: 25, 4: 25}, seed=1))
+    result = runner.invoke(app, ["robustness", str(run), "--exact"], env={"COLUMNS": "300"})
+    assert result.exit_code == 2, result.output
+    text = " ".join(result.output.split())
+    assert "3/3/3/3 per zone: 27,984,100,000,000 combinations to enumerate, about" in text
+    assert "days here" in text and "only enumerated with --force" in text
+    small = fake_run(tmp_path / "small", pool_table({1: 5, 2: 5, 3: 5, 4: 5}, seed=3))
+    result = runner.invoke(app, ["robustness", str(small), "--exact"], env={"COLUMNS": "300"})
+    assert result.exit_code == 0, result.output
+    assert "3/3/3/3 per zone: 10,000 combinations to enumerate, about" in result.output
+    assert "10,000 combination(s), all enumerated" in result.output

@@ -51,6 +51,8 @@ DEFAULT_SAMPLES = 250_000  # the seeds' number of random combinations per settin
 DEFAULT_EXACT_LIMIT = 2_000_000_000  # combinations enumerated when --exact is not given
 TABLE_LIMIT_BYTES = 256 * 2**20  # largest per-zone subset table
 EXACT_VALUES_LIMIT = 1_000_000  # combinations whose normalised values are kept exactly
+PROGRESS_CHUNK = 1 << 26  # combinations between two progress reports (about 67 million)
+EXACT_FORCE_LIMIT = 10_000_000_000  # combinations --exact enumerates without --force
 HISTOGRAM_BINS = 1024
 MAX_BLOCKS = 64  # blocks of combinations, each with its own histogram
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
@@ -293,6 +295,7 @@ def _run_blocks(  # type: ignore[no-untyped-def]
     ddof,
     min_values,
     seed,
+    first,
     total,
     block,
     exact,
@@ -305,9 +308,9 @@ def _run_blocks(  # type: ignore[no-untyped-def]
     maxima,
     picks,
 ):
-    """Combinations ``0 .. total - 1`` in blocks of ``block``.
+    """Combinations ``first .. first + total - 1`` in blocks of ``block``.
 
-    tables: concatenated per-zone subset tables [rows, Q, 3] (zone z at offsets[z], with
+    tables: concatenated per-zone subset tables [rows, Q, 4] (zone z at offsets[z], with
     counts[z] rows); a combination picks one row per zone: drawn (exact False) or the
     mixed-radix digits of its index (exact True). With ``picks`` (non-empty), tables are
     the sections' own statistics instead (zone z at offsets[z], counts[z] sections) and
@@ -333,7 +336,7 @@ def _run_blocks(  # type: ignore[no-untyped-def]
         lo = b * block
         up = min(total, lo + block)
         for i in range(lo, up):
-            c = i
+            c = first + i
             rest = c
             if direct:
                 acc[:, :] = 0.0
@@ -393,8 +396,18 @@ def _subset_table(stats: np.ndarray, k: int) -> np.ndarray:
     """Sums of the statistics over every k-subset of a zone's sections, in the order of
     :func:`itertools.combinations`."""
     n = stats.shape[0]
-    subsets = np.array(list(itertools.combinations(range(n), k)), dtype=np.int64)
-    return stats[subsets].sum(axis=1)
+    rows = math.comb(n, k)
+    subsets = np.fromiter(
+        itertools.chain.from_iterable(itertools.combinations(range(n), k)),
+        dtype=np.int64,
+        count=rows * k,
+    ).reshape(rows, k)
+    # summed member by member: at most two tables in memory (``stats[subsets]`` would
+    # hold k of them, 1.3 GB for 7 of 25 sections)
+    table = stats[subsets[:, 0]]
+    for j in range(1, k):
+        table += stats[subsets[:, j]]
+    return table
 
 
 # -- the study ------------------------------------------------------------------------------
@@ -571,6 +584,7 @@ def run_setting(
     design_errors: Sequence[str] = (),
     values_out: list[np.ndarray] | None = None,
     box: bool = True,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Setting:
     """Score ``samples`` uniformly drawn combinations (or all of them) of one setting.
 
@@ -593,6 +607,9 @@ def run_setting(
         normalised values ``[combination, quantity, mean/std]``; enumerated
         combinations in the order of :func:`itertools.product` over each zone's
         :func:`itertools.combinations` (:func:`combination_order`).
+    progress
+        Called as ``progress(done, total)`` after each chunk of combinations (chunks of
+        ``PROGRESS_CHUNK``; one chunk when the values are kept).
 
     Raises
     ------
@@ -644,10 +661,10 @@ def run_setting(
     hi = np.ones((nq, 2))
     hist = np.zeros((1, 1, 1, 1), dtype=np.int64)  # no histograms
 
-    def kernel(total, block, keep, values, hi, hist, validated, fails, maxima):  # type: ignore[no-untyped-def]
+    def kernel(total, block, keep, values, hi, hist, validated, fails, maxima, first=0):  # type: ignore[no-untyped-def]
         _run_blocks(tables, offsets, counts, pool.shift, pool.limits, pool.ddof,
-                    pool.min_values, seed, total, block, exact, keep, values, hi, hist,
-                    validated, fails, maxima, picks)  # fmt: skip
+                    pool.min_values, seed, first, total, block, exact, keep, values, hi,
+                    hist, validated, fails, maxima, picks)  # fmt: skip
 
     if box and not keep:
         # the histogram range from a pilot of the first block's combinations
@@ -658,7 +675,29 @@ def run_setting(
         finite = np.where(np.isfinite(pilot_values), pilot_values, 0.0)
         hi = np.maximum(2.0, 1.5 * finite.max(axis=0))
         hist = np.zeros((n_blocks, nq, 2, HISTOGRAM_BINS), dtype=np.int64)
-    kernel(evaluated, block, keep, values, hi, hist, validated, fails, maxima)
+    if keep or progress is None or evaluated <= PROGRESS_CHUNK:
+        kernel(evaluated, block, keep, values, hi, hist, validated, fails, maxima)
+        if progress is not None:
+            progress(evaluated, evaluated)
+    else:  # in chunks, each with its own blocks, summed: the same counts
+        chunk_block = max(65_536, -(-PROGRESS_CHUNK // MAX_BLOCKS))
+        for first in range(0, evaluated, PROGRESS_CHUNK):
+            size = min(PROGRESS_CHUNK, evaluated - first)
+            nb = -(-size // chunk_block)
+            v, f = np.zeros(nb, np.int64), np.zeros((nb, nq, 4), np.int64)
+            m = np.zeros((nb, nq, 2))
+            h = (
+                np.zeros((nb, *hist.shape[1:]), np.int64)
+                if hist.ndim == 4 and hist.shape[3] > 1
+                else hist
+            )
+            kernel(size, chunk_block, False, values, hi, h, v, f, m, first)
+            validated[0] += v.sum()
+            fails[0] += f.sum(axis=0)
+            maxima[0] = np.maximum(maxima[0], m.max(axis=0))
+            if h is not hist:
+                hist[0] += h.sum(axis=0)
+            progress(first + size, evaluated)
     if values_out is not None and keep:
         values_out.append(values)
     n_valid = int(validated.sum())
@@ -701,6 +740,23 @@ def run_setting(
     )
 
 
+def enumeration_rate(pool: Pool, per_zone: Mapping[int, int], seconds: float = 0.3) -> float:
+    """Combinations per second this machine scores for one setting (verdicts only),
+    measured on sampled combinations for about ``seconds``: the basis of the time
+    estimate ``--exact`` states before it starts."""
+    import time
+
+    n = 1 << 16
+    run_setting(pool, per_zone, samples=n, exact=False, box=False)  # compiled, warm
+    while True:
+        began = time.perf_counter()
+        run_setting(pool, per_zone, samples=n, exact=False, box=False)
+        spent = time.perf_counter() - began
+        if spent >= seconds or n >= 1 << 26:
+            return n / max(spent, 1e-9)
+        n *= 4
+
+
 def selection_design(pool: Pool, profile: Profile, per_zone: Mapping[int, int]) -> list[str]:
     """What the profile's design rules say of choosing ``per_zone`` sections per zone:
     the reasons such a selection would be ``incomplete`` (empty when it is a valid
@@ -729,13 +785,15 @@ def study(
     exact: bool | None = None,
     exact_limit: int = DEFAULT_EXACT_LIMIT,
     mapper: Callable[[Callable[[Any], Setting], list[Any]], Iterable[Setting]] | None = None,
+    progress: Callable[[Mapping[int, int], int, int], None] | None = None,
 ) -> Study:
     """Run :func:`run_setting` for every setting on one case's characteristic values.
 
     ``mapper(function, jobs)`` runs the settings elsewhere, e.g. one per Dask worker
     (:func:`railval.execution.dask.dask_map`); results are identical wherever they run
     (the combinations depend on the seed only). Default: here, one after the other, each
-    setting on all cores.
+    setting on all cores; ``progress(setting, done, total)`` is called as its
+    combinations are scored (here only).
 
     ``full_margin`` is 1 minus the largest normalised value of the full pool (Method 2 on
     every section of the pool): negative when it fails, ``-inf`` when a normalised
@@ -756,7 +814,16 @@ def study(
     run = functools.partial(
         _run_job, pool, samples=samples, seed=seed, exact=exact, exact_limit=exact_limit
     )
-    results = tuple(mapper(run, jobs) if mapper is not None else map(run, jobs))
+    if mapper is not None:
+        results = tuple(mapper(run, jobs))
+    else:
+        results = tuple(
+            run(
+                job,
+                progress=None if progress is None else functools.partial(progress, job[0]),
+            )
+            for job in jobs
+        )
     return Study(
         name=name,
         quantities=pool.quantities,

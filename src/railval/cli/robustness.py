@@ -71,7 +71,15 @@ def robustness(
         250_000, "--samples", "-n", help="Random combinations per setting when sampling."
     ),
     seed: int = typer.Option(0, "--seed", help="Seed of the random combinations."),
-    exact: bool = typer.Option(False, "--exact", help="Enumerate every combination, however many."),
+    exact: bool = typer.Option(
+        False,
+        "--exact",
+        help="Enumerate every combination: states how many and the estimated time first, "
+        "shows progress, and refuses more than 10,000,000,000 without --force.",
+    ),
+    force: bool = typer.Option(
+        False, "--force", help="With --exact: enumerate beyond 10,000,000,000 combinations."
+    ),
     exact_limit: int = typer.Option(
         2_000_000_000,
         "--exact-limit",
@@ -119,19 +127,24 @@ def robustness(
         for path in runs:
             name, table, profile = characteristic_values(path)
             zones = tuple(sorted({int(z) for z in table["zone"]}))
-            studies.append(
-                study(
-                    table,
-                    profile,
-                    _settings(zones, per_zone, zone),
-                    name=name,
-                    samples=samples,
-                    seed=seed,
-                    exact=True if exact else None,
-                    exact_limit=exact_limit,
-                    mapper=mapper,
+            settings = _settings(zones, per_zone, zone)
+            if exact:
+                _announce_exact(name, table, profile, settings, force)
+            with _progress(exact and mapper is None) as advance:
+                studies.append(
+                    study(
+                        table,
+                        profile,
+                        settings,
+                        name=name,
+                        samples=samples,
+                        seed=seed,
+                        exact=True if exact else None,
+                        exact_limit=exact_limit,
+                        mapper=mapper,
+                        progress=advance,
+                    )
                 )
-            )
         if json_out is not None:
             from railval.io import write_text_atomic
 
@@ -147,6 +160,74 @@ def robustness(
     if plot is not None:
         console.print(f"box plots written to [bold]{escape(str(plot))}[/]")
     raise typer.Exit(ExitCode.OK)
+
+
+def _duration(seconds: float) -> str:
+    for unit, size in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if seconds >= 2 * size:
+            return f"{seconds / size:,.1f} {unit}"
+    return f"{seconds:.1f} s"
+
+
+def _announce_exact(
+    name: str, table: Any, profile: Any, settings: list[dict[int, int]], force: bool
+) -> None:
+    """Per setting: the number of combinations and the estimated time, on stderr before
+    anything is enumerated; refuses more than EXACT_FORCE_LIMIT without --force."""
+    from railval.errors import InputError
+    from railval.robustness import (
+        EXACT_FORCE_LIMIT,
+        build_pool,
+        combinations_count,
+        enumeration_rate,
+    )
+
+    pool = build_pool(table, profile)
+    sizes = dict(zip(pool.zones, pool.sizes, strict=True))
+    for setting in settings:
+        if any(k > sizes.get(z, 0) for z, k in setting.items()):
+            continue  # run_setting names the problem
+        total = combinations_count(pool.sizes, [setting[z] for z in pool.zones])
+        rate = enumeration_rate(pool, setting)
+        label = "/".join(str(setting[z]) for z in pool.zones)
+        line = (
+            f"{name}: {label} per zone: {total:,} combinations to enumerate, about "
+            f"{_duration(total / rate)} here ({rate / 1e6:.1f} million a second)"
+        )
+        if total > EXACT_FORCE_LIMIT and not force:
+            raise InputError(
+                f"--exact: {line}; more than {EXACT_FORCE_LIMIT:,} combinations are only "
+                "enumerated with --force (or sample them: leave out --exact)"
+            )
+        err_console.print(escape(line), highlight=False)
+
+
+@contextlib.contextmanager
+def _progress(show: bool) -> Any:
+    """A progress bar on stderr for the enumeration of each setting; yields the study's
+    ``progress`` callback (None when not shown)."""
+    if not show:
+        yield None
+        return
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>5.1f} %"),
+        TimeRemainingColumn(),
+        console=err_console,
+        transient=True,
+    ) as bar:
+        tasks: dict[str, Any] = {}
+
+        def advance(setting: dict[int, int], done: int, total: int) -> None:
+            label = "/".join(str(k) for k in setting.values()) + " per zone"
+            if label not in tasks:
+                tasks[label] = bar.add_task(label, total=total)
+            bar.update(tasks[label], completed=done)
+
+        yield advance
 
 
 def _render(studies: list[Any]) -> None:
