@@ -248,11 +248,8 @@ def _section_rows(
     # and lead-out, and whatever margins the measured file has, take the filters' edge
     # transients (docs/processing.md)
     margin = float(profile.design.filter_margin_s.value)
-    used = [case.signals[sid] for qid, ids in case.quantities.items() for sid in ids]
-    extent_m = filter_extent(
-        t_m, duration, margin, [frame[s.measured_column].to_numpy(dtype=float) for s in used]
-    )
-    extent_s = filter_extent(run.time, duration, margin, [s.simulated(run.outputs) for s in used])
+    extent_m = filter_extent(t_m, duration, margin, measured_signals(case, frame))
+    extent_s = filter_extent(run.time, duration, margin, simulated_signals(case, run.outputs))
     window_m = _window(t_m[extent_m], duration)
     window_s = _window(run.time[extent_s], duration)
     zone = profile.zones.get(section.zone)
@@ -313,20 +310,52 @@ def _window(t: np.ndarray, duration: float) -> slice:
     return slice(lo, hi)
 
 
+def simulated_signals(
+    case: Case, outputs: Mapping[str, np.ndarray]
+) -> list[tuple[Quantity, np.ndarray]]:
+    """Every (quantity, simulated signal in its signal unit) pair of the case."""
+    pairs = []
+    for qid, ids in case.quantities.items():
+        q = case.profile.quantities[qid]
+        for sid in ids:
+            spec = case.signals[sid]
+            pairs.append((q, spec.simulated(outputs) * factor(spec.fmu_unit, q.signal_unit)))
+    return pairs
+
+
+def measured_signals(case: Case, frame: pd.DataFrame) -> list[tuple[Quantity, np.ndarray]]:
+    """Every (quantity, measured signal in its signal unit) pair of the case."""
+    pairs = []
+    for qid, ids in case.quantities.items():
+        q = case.profile.quantities[qid]
+        for sid in ids:
+            spec = case.signals[sid]
+            values = frame[spec.measured_column].to_numpy(dtype=float)
+            pairs.append((q, values * factor(spec.measured_unit, q.signal_unit)))
+    return pairs
+
+
 def filter_extent(
-    t: np.ndarray, duration: float, margin_s: float, signals: list[np.ndarray]
+    t: np.ndarray,
+    duration: float,
+    margin_s: float,
+    signals: Sequence[tuple[Quantity, np.ndarray]],
 ) -> slice:
     """The samples a section's signals are filtered over: the section (0 .. duration)
     and up to ``margin_s`` before and after it, without the samples before the last and
-    after the first one that is not finite in any of ``signals`` outside the section
-    (e.g. a Y/Q at the first instant of a simulation, before the wheels carry load)."""
+    after the first one outside the section that is not finite or outside its
+    quantity's plausible signal range in any of ``signals`` (e.g. a Y/Q at the first
+    instants of a simulation, before the wheels carry load)."""
+    from railval.method2.plausibility import implausible_samples
+
     lo = int(np.searchsorted(t, -margin_s - 1e-9, side="left"))
     hi = int(np.searchsorted(t, duration + margin_s + 1e-9, side="right"))
     start = int(np.searchsorted(t, -1e-9, side="left"))
     end = int(np.searchsorted(t, duration + 1e-9, side="right"))
     if signals:
-        with np.errstate(invalid="ignore"):
-            bad = ~np.isfinite(np.vstack(signals)).all(axis=0)
+        bad = np.zeros(t.size, dtype=bool)
+        for q, values in signals:
+            bad |= implausible_samples(q, values)
         before = np.flatnonzero(bad[lo:start])
         after = np.flatnonzero(bad[end:hi])
         if before.size:
