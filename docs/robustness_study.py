@@ -16,12 +16,14 @@ build/robustness-study/ (reused unless --force).
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import re
 import time
 from pathlib import Path
 
-from railval.case import load_case
+from railval.case import check_case, load_case
 from railval.errors import InputError
-from railval.pipeline import run_case
+from railval.pipeline import fmu_description, run_case
 from railval.record import RunSettings
 from railval.robustness import Study, build_pool, study
 from railval.robustness_plot import box_plots
@@ -61,26 +63,104 @@ SEED_TABLE_3 = {
 }
 
 
-def pool_study(name: str, label: str, workers: int, samples: int, force: bool) -> Study:
+LOST: dict[str, dict[str, list[str]]] = {}  # pool -> section -> what railval run refuses
+
+
+def checked_pool(case_folder: Path) -> tuple[object, object, dict[str, list[str]]]:
+    """The pool's case as ``railval run`` would accept it: every section that the case
+    check refuses (``railval case check``: the same checks as ``railval run``) is left
+    out of the pool and named, with the reasons; any other problem stops the study."""
+    case = load_case(case_folder)
+    fmu = prepare_fmu(case)
+    check = check_case(case, fmu_description(fmu))
+    lost: dict[str, list[str]] = {}
+    ids = {s.id for s in case.sections}
+    for problem in check.problems:
+        match = re.match(r"section (\S+?)[,:]", problem)
+        if match is None or match.group(1) not in ids:
+            raise InputError("the pool's case has a problem", problems=[problem])
+        lost.setdefault(match.group(1), []).append(problem)
+    kept = tuple(s for s in case.sections if s.id not in lost)
+    return dataclasses.replace(case, sections=kept), fmu, lost
+
+
+def pool_study(
+    name: str, label: str, workers: int, samples: int, force: bool, verify_n: int = 0
+) -> Study:
     folder = ROOT / "build" / "robustness-study" / name
     if force or not (folder / "case.toml").is_file():
         synthesize_case(ROOT / "cases" / "recipes" / f"{name}.toml", folder, force=True)
-    case = load_case(folder)
+    case, fmu, lost = checked_pool(folder)
+    LOST[label] = lost
     try:
         if force:
             raise InputError("rerun")
         run = newest_run(folder)  # the pool's simulation, reused
     except InputError:
-        run = write_run_folder(run_case(case, prepare_fmu(case), RunSettings(workers=workers)))
+        run = write_run_folder(run_case(case, fmu, RunSettings(workers=workers)))  # type: ignore[arg-type]
     _, table, profile = characteristic_values(run)
     settings = [dict.fromkeys((1, 2, 3, 4), k) for k in SYMMETRIC]
     settings += [{1: k, 2: 3, 3: 3, 4: 3} for k in ASYMMETRIC if k != 3]
-    # a pool whose sections were left out (values not finite) may be too small for the
-    # largest settings: those are shown as n/a
+    # a pool whose sections railval run refuses (left out above) may be too small for
+    # the largest settings: those are shown as n/a
     pool = build_pool(table, profile)
     sizes = dict(zip(pool.zones, pool.sizes, strict=True))
     settings = [x for x in settings if all(k <= sizes.get(zone, 0) for zone, k in x.items())]
+    if name == VERIFIED and verify_n:
+        verify(table, profile, verify_n)
     return study(table, profile, settings, name=label, samples=samples, seed=0)
+
+
+VERIFIED = "wagon-empty-de-ch"  # the pool whose shares are checked against score()
+VERIFY_SETTINGS = (
+    {1: 3, 2: 3, 3: 3, 4: 3},
+    {1: 5, 2: 5, 3: 5, 4: 5},
+    {1: 5, 2: 3, 3: 3, 4: 3},
+    {1: 7, 2: 3, 3: 3, 4: 3},
+    {1: 9, 2: 3, 3: 3, 4: 3},
+)
+VERIFICATION: list[tuple[str, float, float, float, float, float, float, int]] = []
+
+
+def brute_force(table, profile, per_zone, n: int, seed: int = 1):  # type: ignore[no-untyped-def]
+    """The share of ``n`` uniformly drawn combinations that validate by
+    :func:`railval.method2.score` on their rows (the numbers alone, as the study counts:
+    every quantity passed, no value missing or not finite), with its 95 % interval."""
+    import numpy as np
+
+    from railval.method2 import score
+    from railval.robustness import wilson
+
+    rng = np.random.default_rng(seed)
+    by_zone = {
+        z: sorted(set(table.loc[table["zone"] == z, "section"].astype(str))) for z in per_zone
+    }
+    hits = 0
+    for _ in range(n):
+        chosen = [s for z, k in per_zone.items() for s in rng.choice(by_zone[z], k, replace=False)]
+        result = score(table[table["section"].astype(str).isin(chosen)], profile)
+        ok = all(q.passed is True for q in result.quantities) and not any(
+            f.code in ("non_finite", "too_few_values", "missing_quantity") for f in result.findings
+        )
+        hits += ok
+    low, high = wilson(hits, n)
+    return hits / n, low, high
+
+
+def verify(table, profile, n: int) -> None:  # type: ignore[no-untyped-def]
+    """railval's sampled share of each VERIFY_SETTINGS against a brute-force loop."""
+    from railval.robustness import build_pool, run_setting
+
+    pool = build_pool(table, profile)
+    for setting in VERIFY_SETTINGS:
+        ours = run_setting(pool, setting, samples=250_000, seed=0, exact=False, box=False)
+        theirs = brute_force(table, profile, setting, n)
+        label = "/".join(str(k) for k in setting.values())
+        VERIFICATION.append((label, ours.share, ours.ci_low, ours.ci_high, *theirs, n))
+        print(f"  verify {label}: railval {100 * ours.share:.2f} % "
+              f"({100 * ours.ci_low:.2f}-{100 * ours.ci_high:.2f}), score() loop "
+              f"{100 * theirs[0]:.2f} % ({100 * theirs[1]:.2f}-{100 * theirs[2]:.2f})",
+              flush=True)  # fmt: skip
 
 
 def share(s: Study, label: str) -> float | None:
@@ -196,11 +276,63 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
         setting = s.settings[0]
         causes = setting.causes(s.symbols)
         text = ", ".join(f"{sym} {kind} {100 * share:.1f} %" for share, sym, kind in causes)
-        left_out = f" (left out, a value not finite: {', '.join(s.excluded)})" if s.excluded else ""
+        lost = LOST.get(s.name, {})
+        left_out = (
+            f" (refused by the checks of `railval run`, so not in the pool: "
+            f"{', '.join(sorted(lost))})"
+            if lost
+            else ""
+        )
+        outliers = (
+            f"; sections with a value failing every selection that holds them: "
+            f"{', '.join(s.outliers)}"
+            if s.outliers
+            else ""
+        )
         lines.append(
-            f"- {s.name}: pool {s.pool_sizes}{left_out}; full-pool margin "
+            f"- {s.name}: pool {s.pool_sizes}{left_out}{outliers}; full-pool margin "
             f"{s.full_margin:+.3g}; with 3 per zone failing {text or 'nothing'}."
         )
+    lines += ["", "## Sections the pools lost", ""]
+    lines += [
+        "Each pool is checked exactly as `railval run` checks a case (`railval case check`);",
+        "a section it refuses is left out of the pool, never simulated around. Such a",
+        "section is one whose measured data the check does not accept (in the empty",
+        "wagons' hunting truth sections a wheel lifts off: Y/Q not finite or beyond its",
+        "plausible range): it is also a section that a model without that behaviour would",
+        "fail, so a pool that lost it gives shares that are higher than the truth would.",
+        "",
+    ]
+    for s in studies:
+        lost = LOST.get(s.name, {})
+        if not lost:
+            lines.append(f"- {s.name}: none.")
+            continue
+        lines.append(f"- {s.name}: {len(lost)} section(s):")
+        for sid, problems in sorted(lost.items()):
+            first = problems[0].split(": ", 1)[-1]
+            more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+            lines.append(f"  - {sid}: {first}{more}")
+    if VERIFICATION:
+        n = VERIFICATION[0][-1]
+        lines += [
+            "",
+            f"## The kernel against a loop over `score()` ({VERIFIED})",
+            "",
+            f"railval's sampled share (250,000 combinations, seed 0) and the share of {n:,}",
+            "combinations drawn independently (numpy, seed 1) and scored one by one with",
+            "`railval.method2.score` (the numbers alone, as the study counts), both with",
+            "their 95 % intervals:",
+            "",
+            "| sections per zone | railval [%] | score() loop [%] | agree |",
+            "|---|---|---|---|",
+        ]
+        for label, ours, lo, hi, theirs, tlo, thi, _ in VERIFICATION:
+            agree = "yes" if tlo <= ours <= thi else "**no**"
+            lines.append(
+                f"| {label} | {100 * ours:.2f} ({100 * lo:.2f}-{100 * hi:.2f}) | "
+                f"{100 * theirs:.2f} ({100 * tlo:.2f}-{100 * thi:.2f}) | {agree} |"
+            )
     lines += [
         "",
         "## Box plots (3 per zone), like the seeds' Figures 3 and 4",
@@ -256,6 +388,13 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=250_000)
     parser.add_argument("--force", action="store_true", help="synthesise the pools again")
     parser.add_argument(
+        "--verify",
+        type=int,
+        default=2000,
+        help=f"combinations of the {VERIFIED} pool scored one by one with score() per "
+        "checked setting (0: no check)",
+    )
+    parser.add_argument(
         "--only",
         action="append",
         default=[],
@@ -267,7 +406,7 @@ def main() -> None:
     for name, _, label in RECIPES:
         print(f"{label} ...", flush=True)
         force = args.force or name in args.only
-        studies.append(pool_study(name, label, args.workers, args.samples, force))
+        studies.append(pool_study(name, label, args.workers, args.samples, force, args.verify))
     seconds = time.perf_counter() - began
     box_plots(studies, ROOT / "docs" / "robustness-study.png")
     text = write_document(studies, seconds, args.samples)
