@@ -313,16 +313,11 @@ def test_measured_mdf4_gives_the_same_values(
         section = "Z3S01"
         parquet = folder / "measured" / f"{section}.parquet"
         frame = pd.read_parquet(parquet)
-        # absolute recorder time, with 2 s recorded before the section starts
+        # absolute recorder time; the file holds the samples recorded before the section
+        # starts (the filters' margin) as a recording does
+        assert frame["time_s"].iloc[0] < -2.0
         t = frame["time_s"].to_numpy() + 1000.0
-        lead = np.arange(998.0, 1000.0, 0.01)
-        frame = pd.concat(
-            [
-                pd.DataFrame({c: frame[c].iloc[0] for c in frame.columns}, index=lead),
-                frame.set_index(t),
-            ]
-        )
-        t = frame.index.to_numpy()
+        frame = frame.set_index(t)
         mdf = MDF(version="4.10")
         mdf.append([Signal(frame[c].to_numpy(), t, name=c) for c in frame.columns if c != "time_s"])
         mdf.save(folder / "measured" / f"{section}.mf4", overwrite=True)
