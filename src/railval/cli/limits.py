@@ -82,6 +82,25 @@ def limits(
         chain.add_row(symbol, escape(filter_text), sliding, escape(stat))
     console.print(table)
     console.print(chain)
+    plausible = compact_table(
+        "Plausibility bounds (outside: flagged and never validated; measured samples refused)"
+    )
+    for column in ("symbol", "characteristic value", "raw signal sample", "status"):
+        plausible.add_column(column)
+    for q in prof.quantities.values():
+        if q.plausible is None and q.signal_plausible is None:
+            continue
+        low, high = q.plausible_range()
+        s_low, s_high = q.signal_plausible_range()
+        bounds = [v for v in (q.plausible, q.signal_plausible) if v is not None]
+        worst = "provisional" if any(v.provisional for v in bounds) else bounds[0].status
+        plausible.add_row(
+            quantity_label(q.symbol, q.unit),
+            f"{low:g} .. {high:g} {q.unit}",
+            f"{s_low:g} .. {s_high:g} {q.signal_unit}",
+            f"[{STATUS_STYLE[worst]}]{worst}[/]",
+        )
+    console.print(plausible)
     d = prof.design
     design = compact_table("Design rules")
     for column in ("rule", "value", "status"):
