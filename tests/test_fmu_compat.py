@@ -8,6 +8,7 @@ late = t >= 0.5; the FMI 3 array y[i] = (i + 1) t + u.
 
 from __future__ import annotations
 
+import itertools
 import re
 import shutil
 import subprocess
@@ -169,7 +170,7 @@ def test_discrete_input_in_co_simulation_takes_its_value_at_its_own_instant(
     points = np.round(np.append(np.arange(0.0, 1.05, 0.1), 0.55), 12)
     points.sort()
     x, expected = 0.0, {0.0: 0.0}
-    for t, t_next in zip(points[:-1], points[1:], strict=True):
+    for t, t_next in itertools.pairwise(points):
         x += (t + float(t >= 0.55)) * (t_next - t)  # explicit Euler on u + ud at the start
         expected[round(float(t_next), 12)] = x
     want = T + np.array([expected[round(float(t), 12)] for t in T])

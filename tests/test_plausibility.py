@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from case_helpers import copy_of, outputs
 from typer.testing import CliRunner
 
+from case_helpers import copy_of, outputs
 from railval.cli import app
 from railval.errors import InputError
 from railval.method2 import score, scores_by_quantity

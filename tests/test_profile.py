@@ -98,7 +98,8 @@ def test_invalid_user_profile_lists_every_problem(tmp_path: Path) -> None:
     with pytest.raises(InputError) as info:
         load_profile(user)
     problems = info.value.problems
-    assert any(p.startswith("quantities.q_max.limits.mean: must be a positive finite number") for p in problems)
+    expected = "quantities.q_max.limits.mean: must be a positive finite number"
+    assert any(p.startswith(expected) for p in problems)
     assert any(
         p.startswith("quantities.q_max.filter.cutoff_hz: a lowpass needs 1") for p in problems
     )

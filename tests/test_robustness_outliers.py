@@ -27,9 +27,7 @@ def _user(value: object) -> Sourced:
     return Sourced(value, "user", "test: design rules relaxed for one-zone pools")
 
 
-def one_quantity_profile(
-    qid: str, *, ddof: int, exponent: int | None, plausible: bool
-) -> Profile:
+def one_quantity_profile(qid: str, *, ddof: int, exponent: int | None, plausible: bool) -> Profile:
     """The shipped profile reduced to one quantity scored in zone 1, with design rules
     that any selection meets (so the verdict is the statistics' alone); ``exponent``
     scales both limits by 10**exponent (values of every magnitude); without
@@ -50,7 +48,9 @@ def one_quantity_profile(
         equal_sections_per_zone=_user("warning"),
     )
     return dataclasses.replace(
-        BASE, quantities={qid: dataclasses.replace(q, **changes)}, design=design  # type: ignore[arg-type]
+        BASE,
+        quantities={qid: dataclasses.replace(q, **changes)},
+        design=design,  # type: ignore[arg-type]
     )
 
 
@@ -62,11 +62,13 @@ def random_pool(rng: np.random.Generator, profile: Profile) -> pd.DataFrame:
     sections = int(rng.integers(3, 5))  # 3 or 4 selections of all but one section
     signals = int(rng.integers(1, 4))
     bias = rng.normal(0.0, 0.7) * lm
+    # measured values of the limits' magnitude, within the plausible range where it has one
+    level = ls if not np.isfinite(q.plausible_range()[1]) else 1.0
     rows = []
     for s in range(sections):
         offset = rng.normal(0.0, 0.5) * lm
         for k in range(signals):
-            measured = rng.uniform(0.1, 0.9) * (ls if not np.isfinite(q.plausible_range()[1]) else 1.0)
+            measured = rng.uniform(0.1, 0.9) * level
             simulated = measured + bias + offset + rng.normal(0.0, 0.8) * ls
             if rng.random() < 0.15:
                 value = OUTLIERS[int(rng.integers(len(OUTLIERS)))]
@@ -103,14 +105,22 @@ pytestmark = pytest.mark.filterwarnings("error")  # no numpy warning may escape
 @pytest.mark.slow
 def test_kernel_verdicts_equal_score_on_10000_pools_with_outliers() -> None:
     rng = np.random.default_rng(20261217)
+    scales = (
+        (None, True),
+        (None, False),
+        (-300, False),
+        (-160, False),
+        (-5, False),
+        (40, False),
+        (150, False),
+    )
     profiles = {
         (qid, ddof, exponent, plausible): one_quantity_profile(
             qid, ddof=ddof, exponent=exponent, plausible=plausible
         )
         for qid in ("y_q_max", "q_max")
         for ddof in (0, 1)
-        for exponent, plausible in ((None, True), (None, False), (-300, False),
-                                    (-160, False), (-5, False), (40, False), (150, False))  # fmt: skip
+        for exponent, plausible in scales
     }
     keys = list(profiles)
     validated = compared = 0
