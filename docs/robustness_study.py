@@ -106,7 +106,7 @@ def pool_study(
     pool = build_pool(table, profile)
     sizes = dict(zip(pool.zones, pool.sizes, strict=True))
     settings = [x for x in settings if all(k <= sizes.get(zone, 0) for zone, k in x.items())]
-    if name == VERIFIED and verify_n:
+    if name == VERIFIED:
         verify(table, profile, verify_n)
     return study(table, profile, settings, name=label, samples=samples, seed=0)
 
@@ -120,6 +120,7 @@ VERIFY_SETTINGS = (
     {1: 9, 2: 3, 3: 3, 4: 3},
 )
 VERIFICATION: list[tuple[str, float, float, float, float, float, float, int]] = []
+RECHECK: list[tuple[str, float, float, float, float, int]] = []
 
 
 def brute_force(table, profile, per_zone, n: int, seed: int = 1):  # type: ignore[no-untyped-def]
@@ -148,8 +149,20 @@ def brute_force(table, profile, per_zone, n: int, seed: int = 1):  # type: ignor
 
 
 def verify(table, profile, n: int) -> None:  # type: ignore[no-untyped-def]
-    """railval's sampled share of each VERIFY_SETTINGS against a brute-force loop."""
+    """railval's sampled share of each VERIFY_SETTINGS against a brute-force loop; the
+    results are kept in build/robustness-study/verification.json (reused with
+    ``--verify 0``)."""
+    import json
+
     from railval.robustness import build_pool, run_setting
+
+    cache = ROOT / "build" / "robustness-study" / "verification.json"
+    if n == 0:
+        if cache.is_file():
+            saved = json.loads(cache.read_text())
+            VERIFICATION.extend(tuple(row) for row in saved["first"])
+            RECHECK.extend(tuple(row) for row in saved["recheck"])
+        return
 
     pool = build_pool(table, profile)
     for setting in VERIFY_SETTINGS:
@@ -157,10 +170,14 @@ def verify(table, profile, n: int) -> None:  # type: ignore[no-untyped-def]
         theirs = brute_force(table, profile, setting, n)
         label = "/".join(str(k) for k in setting.values())
         VERIFICATION.append((label, ours.share, ours.ci_low, ours.ci_high, *theirs, n))
+        if not theirs[1] <= ours.share <= theirs[2]:  # 1 in 20 by chance: draw 3 n more
+            again = brute_force(table, profile, setting, 3 * n, seed=2)
+            RECHECK.append((label, ours.share, *again, 3 * n))
         print(f"  verify {label}: railval {100 * ours.share:.2f} % "
               f"({100 * ours.ci_low:.2f}-{100 * ours.ci_high:.2f}), score() loop "
               f"{100 * theirs[0]:.2f} % ({100 * theirs[1]:.2f}-{100 * theirs[2]:.2f})",
               flush=True)  # fmt: skip
+    cache.write_text(json.dumps({"first": VERIFICATION, "recheck": RECHECK}))
 
 
 def share(s: Study, label: str) -> float | None:
@@ -228,14 +245,76 @@ def _rows(
     return rows
 
 
+def pct(s: Study, label: str, decimals: int = 1) -> str:
+    """A setting's share [%] for the text, ``n/a`` where the pool cannot fill it."""
+    value = share(s, label)
+    return "n/a" if value is None else f"{value:.{decimals}f}"
+
+
+def narrative(studies: list[Study]) -> list[str]:
+    """Where railval's shares differ from the seeds', and why (the figures from this
+    run; the explanations from the recipes, the failing quantities above and the
+    sections the pools lost)."""
+    coach_it, empty_de, empty_it, loaded_de, loaded_it = studies[1:6]
+    asym = asym_label
+    return [
+        "- **Coach DE/CH** validates at any selection, as in the seeds.",
+        f"- **Coach IT** (lubricated truth, dry model): {pct(coach_it, '3')} % at 3 per zone",
+        f"  (seeds 25.74 %); with many zone-1 sections it rises to {pct(coach_it, asym(15))} %",
+        "  (seeds 100 %): many easy sections hide the failing model, the seeds' central",
+        "  finding and the reason for equal numbers per zone. **Symmetric selections",
+        f"  differ**: {pct(coach_it, '3')} -> {pct(coach_it, '17')} % from 3 to 17 per zone,",
+        "  where the seeds' share falls to 0.49 %. The whole pool fails only narrowly",
+        f"  (margin {coach_it.full_margin:+.3f}: (Y/Q)_qst's mean), so large selections",
+        "  converge to a value near the limit and stay on either side of it about half",
+        "  the time; in the seeds' pool the model failed clearly. The truth's flange",
+        "  friction (0.28) was tuned on an earlier pool, which this one replaced: the",
+        "  lead-out the section-end margins need made every track longer, so the random",
+        "  generator drew other irregularities, and the processing now filters over the",
+        "  margins. Retuning it was not attempted in this study.",
+        f"- **Empty wagon DE/CH**: {pct(empty_de, '3')} % at 3 per zone (seeds 41.44 %),",
+        f"  falling to {pct(empty_de, '9')} % at 9, then {pct(empty_de, '13')} % at 13",
+        "  (17: n/a, zone 2 kept 16 sections); the seeds stay about 37 %. In 9 of its 25",
+        "  zone-2 truth sections the wagon hunts and a wheel lifts (measured Y/Q not",
+        "  finite or beyond 100): `railval run` refuses such data, so the pool lost them",
+        "  (above). Without them the truth hunts less than the seeds' wagon, and the",
+        "  shares are higher. What still fails are the carbody lateral accelerations'",
+        "  standard deviations, when a selection holds one of the remaining partly",
+        "  unstable sections beside calm ones: more sections make that likelier (3 -> 9),",
+        "  but the standard deviation of a large selection approaches the whole pool's,",
+        f"  which passes (margin {empty_de.full_margin:+.2f}); hence the non-monotonic",
+        "  trend (checked with a loop over `score()`: 41 % at 9, 100 % at 13, 300",
+        "  combinations each). Zone 1 never fails, so more zone-1 sections change nothing",
+        f"  ({pct(empty_de, asym(15))} % at 15/3/3/3), where the seeds fall to 20 %.",
+        f"- **Empty wagon IT**: {pct(empty_it, '3')} % at every setting, as in the seeds. The",
+        "  model's own wheels lift in 6 zone-2 sections (simulated (Y/Q) beyond its",
+        "  plausible range of ±4), and a seventh's (Y/Q) differs by more than any passing",
+        "  selection allows: outliers that fail every selection holding them.",
+        f"- **Loaded wagon DE/CH**: {pct(loaded_de, '3', 2)} % at 3 per zone (seeds 2.13 %),",
+        f"  falling to 0 with more sections and rising to {pct(loaded_de, asym(15), 2)} % with",
+        "  more zone-1 sections (seeds 4.19 %), as in the seeds.",
+        f"- **Loaded wagon IT**: {pct(loaded_it, '3', 2)} % at 3 per zone where the seeds find",
+        "  0 %, falling to 0 with more sections either way: a model that fails on the",
+        "  carbody lateral accelerations' mean, but not in every small selection.",
+        "",
+        "What changed since the previous version of this study: the kernel counted a",
+        "standard deviation that was not a number (a Y/Q of 2.9e229 squared) as a pass, and",
+        "the script built its pools without the checks of `railval run`. The empty-wagon",
+        "rows before (DE/CH 44.39 % at 3 per zone and 0 % from 5 on, IT 10.19 % at 3) and",
+        "their physical explanation were artefacts of that; the coach IT row (28.46 % at 3",
+        "falling to 1.34 % at 17) was another pool realisation and processing.",
+    ]
+
+
 def write_document(studies: list[Study], seconds: float, samples: int) -> str:
     names = [s.name for s in studies]
     lines = [
         "# The section-selection study on railval's own cases",
         "",
         "Written by `uv run python docs/robustness_study.py` (rerun it to reproduce every",
-        "figure: synthesising and simulating the six pools of 100 sections took 10.8 min",
-        "on a 2-core machine (--force), once, as they are kept in `build/robustness-study/`;",
+        "figure: synthesising and simulating the six pools of 100 sections and checking",
+        "the wagon's shares against `score()` took about 30 min on a 2-core machine",
+        "(--force), once, as they are kept in `build/robustness-study/`;",
         f"this run of the script took {seconds / 60:.1f} min with the pools kept from an "
         "earlier one). **The measurements",
         "are synthetic**: each pool is a virtual on-track test of the same example FMU in a",
@@ -252,7 +331,8 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
         "## Symmetric selection (the seeds' Table 2)",
         "",
         "n/a: the pool has fewer sections in a zone than the setting asks for, after the",
-        "sections with a value that is not finite were left out (named under What fails).",
+        "sections that `railval run` refuses were left out (named under Sections the pools",
+        "lost).",
         "",
         "| sections per zone | " + " | ".join(names) + " |",
         "|---|" + "---|" * len(names),
@@ -333,6 +413,15 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
                 f"| {label} | {100 * ours:.2f} ({100 * lo:.2f}-{100 * hi:.2f}) | "
                 f"{100 * theirs:.2f} ({100 * tlo:.2f}-{100 * thi:.2f}) | {agree} |"
             )
+        for label, ours, theirs, tlo, thi, m in RECHECK:
+            agree = "agrees" if tlo <= ours <= thi else "**still disagrees**"
+            lines += [
+                "",
+                f"{label}: railval's share lies outside the loop's interval, which happens to 1",
+                f"in 20 such checks by chance; {m:,} further combinations (seed 2) give",
+                f"{100 * theirs:.2f} % ({100 * tlo:.2f}-{100 * thi:.2f}): railval's "
+                f"{100 * ours:.2f} % {agree}.",
+            ]
     lines += [
         "",
         "## Box plots (3 per zone), like the seeds' Figures 3 and 4",
@@ -346,37 +435,13 @@ def write_document(studies: list[Study], seconds: float, samples: int) -> str:
         "with railval's provisional limits and processing; the numbers are not expected to",
         "match, the behaviour is. Three recipes were adjusted for this study (each says so):",
         "the Italian coach's truth has partial flange lubrication (flange friction 0.28,",
-        "on the flange and the flange root the coach's S1002/UIC60 contact runs up: 0.27",
-        "gives 16.7 % of 3-per-zone selections validating, 0.29 42.2 %, 0.20 0 %, against",
-        "the seeds' 25.74 %; with the earlier analytic cone contact 0.20 gave 28.45 %), the",
+        "tuned on an earlier pool: there 0.27 gave 16.7 % of 3-per-zone selections",
+        "validating, 0.29 42.2 %, 0.20 0 %, against the seeds' 25.74 %), the",
         "loaded DE/CH wagon's wheel wear is x 1.2 instead of x 1.3 (with 1.3 and the",
         "earlier cone, 0.01 % against the seeds' 2.13 %), and the empty DE/CH wagon's is",
-        "x 1.1 (pools of 25 per zone: 0.00 / 26.63 / 44.39 % for x 1.3 / 1.2 / 1.1, seeds",
-        "41.44 %).",
+        "x 1.1 (tuned with the kernel's NaN defect, see below: not retuned).",
         "",
-        "- **Coach DE/CH and IT** behave as in the seeds: the close model validates at any",
-        "  selection; the Italian coach (lubricated truth, dry model) fails more often the",
-        "  more curve sections are chosen and is hidden by many straight-track sections:",
-        "  the seeds' central finding, and the reason for equal numbers per zone.",
-        f"- **Empty wagon DE/CH**: {share(studies[2], '3'):.1f} % at 3 per zone (seeds",
-        f"  41.44 %), but {share(studies[2], '5'):.1f} % at 5 and"
-        f" {share(studies[2], '17'):.1f} % at 17, where the seeds'",
-        "  share stays about 37 %: the level at 3 per zone agrees, the trend does not. On",
-        "  the S1002/UIC60 tables the empty wagon's critical speed is close to its zone-1",
-        "  speed of 110 km/h (the nominal model is stable there after a kink, hunting at",
-        "  120 km/h; with worn wheels, x 1.2-1.3, from 105 km/h), so the truth runs partly",
-        '  unstable, as the seeds\' wagon did ("partly ran unstable"). Its few hunting',
-        "  sections fail the lateral accelerations' standard deviation whenever a selection",
-        "  holds one, which more sections per zone make nearly certain. In the hunting",
-        "  sections wheels lift off: their Y/Q is not finite, and those sections are left",
-        "  out of the pool (named above).",
-        f"- **Empty wagon IT**: {share(studies[3], '3'):.1f} % at 3 per zone where the seeds",
-        "  find 0 %, falling to 0 % with more sections; the model fails on the carbody",
-        "  lateral accelerations of the truth's partly hunting sections, but not in every",
-        "  small selection.",
-        "- **The Italian loaded wagon** and the **loaded DE/CH wagon** fail almost always,",
-        f"  as in the seeds (loaded DE/CH {share(studies[4], '3'):.2f} % at 3 per zone, seeds",
-        "  2.13 %).",
+        *narrative(studies),
         "",
     ]
     return "\n".join(lines)

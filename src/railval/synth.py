@@ -353,12 +353,17 @@ def _measure(case: Case, recipe: dict[str, Any], rng: np.random.Generator, progr
             columns = {}
             for sid, spec in case.signals.items():
                 sim = spec.simulated(run.outputs)[keep]
-                noisy = sim + float(sensor.get("noise_fraction", 0.0)) * np.std(
-                    sim
-                ) * rng.standard_normal(sim.size)
-                noisy = noisy + float(sensor.get("offset_fraction", 0.0)) * np.std(sim)
-                if sos is not None:
-                    noisy = sps.sosfilt(sos, noisy - noisy[0]) + noisy[0]
+                # a truth whose wheel lifts gives a Y/Q that is not finite: the file keeps
+                # it (as a recording would show the failure) and `railval case check`
+                # refuses that section; no numpy warning on the way
+                with np.errstate(all="ignore"):
+                    spread = np.std(sim)
+                    noisy = sim + float(sensor.get("noise_fraction", 0.0)) * spread * (
+                        rng.standard_normal(sim.size)
+                    )
+                    noisy = noisy + float(sensor.get("offset_fraction", 0.0)) * spread
+                    if sos is not None:
+                        noisy = sps.sosfilt(sos, noisy - noisy[0]) + noisy[0]
                 columns[sid] = noisy
             frame = pd.DataFrame(columns, index=pd.Index(run.time[keep], name="time_s"))
             frame.reset_index().to_parquet(
