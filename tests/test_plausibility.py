@@ -158,3 +158,26 @@ def test_measured_samples_beyond_their_plausible_range_are_input_errors(
             assert f"measured/{files[1].name}: column {column}:" in text
             assert "outside the plausible range" in text and "data row 8" in text
             assert "1e+305" in text
+
+
+@pytest.mark.parametrize(
+    ("zone", "message"),
+    [
+        ("5", "zone 5 is not a zone of profile en14363-2016-method2"),
+        ("2.5", "zone must be a whole number (a zone of the profile), got 2.5"),
+    ],
+)
+def test_sections_in_a_zone_the_profile_does_not_define_are_exit_2(
+    cases: dict[str, Path], zone: str, message: str
+) -> None:
+    """sections.csv naming zone 5 (the profile defines 1-4), or zone 2.5 (once taken as
+    zone 2): `case check` and `run` refuse it by section, nothing is simulated."""
+    with copy_of(cases["nominal"], f"zone-{zone}") as folder:
+        sections = pd.read_csv(folder / "sections.csv", dtype={"id": str, "zone": str})
+        sections.loc[sections.index[-1], "zone"] = zone
+        sections.to_csv(folder / "sections.csv", index=False)
+        for command in (["case", "check", str(folder)], ["run", str(folder), "--no-save"]):
+            result = runner.invoke(app, command, env={"COLUMNS": "300"})
+            assert result.exit_code == 2, result.output
+            assert message in " ".join(result.output.split())
+            assert not (folder / "runs").exists()
