@@ -174,7 +174,9 @@ def _break(folder: Path, how: str) -> None:
         if how == "missing column":
             frame = frame.drop(columns=["Q_ws1_outer"])
         elif how == "NaN":
-            frame.loc[10, "carbody_az_front"] = np.nan
+            # inside the section (samples before time 0 are the filters' margin)
+            inside = int(np.searchsorted(frame["time_s"].to_numpy(), 1.0))
+            frame.loc[inside, "carbody_az_front"] = np.nan
         else:
             frame = frame.iloc[::3].reset_index(drop=True)  # 33 Hz
         frame.to_parquet(path, index=False)

@@ -149,15 +149,35 @@ def test_measured_samples_beyond_their_plausible_range_are_input_errors(
         files = sorted((folder / "measured").iterdir())
         frame = pd.read_parquet(files[1])
         column = next(c for c in frame.columns if c != "time_s")
-        frame.loc[frame.index[7], column] = 1e305
+        row = int(np.searchsorted(frame["time_s"].to_numpy(), 1.0))  # 1 s into the section
+        frame.loc[frame.index[row], column] = 1e305
         frame.to_parquet(files[1])
         for command in (["case", "check", str(folder)], ["run", str(folder), "--no-save"]):
             result = runner.invoke(app, command, env={"COLUMNS": "300"})
             assert result.exit_code == 2, result.output
             text = " ".join(result.output.split())
             assert f"measured/{files[1].name}: column {column}:" in text
-            assert "outside the plausible range" in text and "data row 8" in text
+            assert "outside the plausible range" in text and f"data row {row + 1}" in text
             assert "1e+305" in text
+
+
+def test_implausible_or_missing_samples_in_a_measured_margin_are_left_out_not_refused(
+    cases: dict[str, Path],
+) -> None:
+    """Before the section starts a recording may hold anything (a sensor still settling):
+    the check looks at the section, the processing leaves such samples out of the
+    filters' margin; the run goes on."""
+    with copy_of(cases["nominal"], "margin-spike") as folder:
+        files = sorted((folder / "measured").iterdir())
+        frame = pd.read_parquet(files[1])
+        assert frame["time_s"].iloc[5] < 0
+        columns = [c for c in frame.columns if c != "time_s"]
+        frame.loc[frame.index[5], columns[0]] = 1e305
+        frame.loc[frame.index[6], columns[1]] = np.nan
+        frame.to_parquet(files[1])
+        result = runner.invoke(app, ["run", str(folder), "--no-save"], env={"COLUMNS": "300"})
+        assert result.exit_code in (0, 1), result.output
+        assert "verdict:" in result.output and "not finite" not in result.output
 
 
 @pytest.mark.parametrize(

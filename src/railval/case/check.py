@@ -270,14 +270,19 @@ def _check_measured(case: Case, section: Section, result: CaseCheck) -> None:
             f"{where}: covers {t[0]:g} .. {t[-1]:g} s; the section takes "
             f"{duration:.3f} s at {section.speed * 3.6:g} km/h"
         )
-    result.problems.extend(_non_finite(where, measured, sorted(columns), "s"))
-    result.problems.extend(_implausible(case, where, measured))
+    # within the section: samples before and after it are the filters' margins, and the
+    # processing leaves out those that are not finite or implausible (docs/processing.md)
+    inside = (t >= -1e-9) & (t <= duration + 1e-9)
+    result.problems.extend(_non_finite(where, measured[inside], sorted(columns), "s"))
+    result.problems.extend(_implausible(case, where, measured, inside))
 
 
-def _implausible(case: Case, where: str, measured: pd.DataFrame) -> list[str]:
-    """Measured samples outside the plausible signal range of a quantity they feed
-    (``plausible.signal`` of the profile, in the quantity's signal unit): each column's
-    first such sample, with its data row and time."""
+def _implausible(
+    case: Case, where: str, measured: pd.DataFrame, inside: np.ndarray
+) -> list[str]:
+    """Measured samples of the section (``inside``) outside the plausible signal range
+    of a quantity they feed (``plausible.signal`` of the profile, in the quantity's
+    signal unit): each column's first such sample, with its data row and time."""
     from railval.method2.plausibility import implausible_samples
     from railval.units import factor
 
@@ -295,7 +300,7 @@ def _implausible(case: Case, where: str, measured: pd.DataFrame) -> list[str]:
             raw = pd.to_numeric(measured[spec.measured_column], errors="coerce")
             values = raw.to_numpy(dtype=float) * factor(spec.measured_unit, q.signal_unit)
             finite = np.isfinite(values)  # missing values are reported on their own
-            bad = np.flatnonzero(implausible_samples(q, values) & finite)
+            bad = np.flatnonzero(implausible_samples(q, values) & finite & inside)
             if bad.size:
                 low, high = q.signal_plausible_range()
                 i = int(bad[0])
