@@ -277,9 +277,12 @@ def _check_measured(case: Case, section: Section, result: CaseCheck) -> None:
     result.problems.extend(_implausible(case, where, measured, inside))
 
 
-def _implausible(
-    case: Case, where: str, measured: pd.DataFrame, inside: np.ndarray
-) -> list[str]:
+def _unit_text(unit: str) -> str:
+    """`` N`` for a unit, nothing for a dimensionless one."""
+    return "" if unit in ("", "-", "1") else f" {unit}"
+
+
+def _implausible(case: Case, where: str, measured: pd.DataFrame, inside: np.ndarray) -> list[str]:
     """Measured samples of the section (``inside``) outside the plausible signal range
     of a quantity they feed (``plausible.signal`` of the profile, in the quantity's
     signal unit): each column's first such sample, with its data row and time."""
@@ -304,11 +307,13 @@ def _implausible(
             if bad.size:
                 low, high = q.signal_plausible_range()
                 i = int(bad[0])
+                unit = _unit_text(q.signal_unit)
                 problems.append(
                     f"{where}: column {spec.measured_column}: {bad.size} sample(s) outside "
-                    f"the plausible range [{low:g}, {high:g}] {q.signal_unit} of {q.symbol} "
+                    f"the plausible range [{low:g}, {high:g}]{unit} of {q.symbol} "
                     f"signals (profile: quantities.{qid}.plausible.signal), first at data "
-                    f"row {i + 1} (time_s {t[i]:g}): {raw.iloc[i]:g} {spec.measured_unit}"
+                    f"row {i + 1} (time_s {t[i]:g}): {raw.iloc[i]:g}"
+                    + _unit_text(spec.measured_unit)
                 )
                 seen.add(spec.measured_column)
     return problems
