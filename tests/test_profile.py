@@ -167,3 +167,30 @@ def test_nothing_cites_a_file_outside_the_repository() -> None:
         if p.is_file() and p.suffix in (".py", ".md", ".toml") and "DOMAIN.md" in p.read_text()
     ]
     assert citing == []
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ("min_sections_per_zone = { value = -3 }", "design.min_sections_per_zone: must be a count"),
+        ("min_signals_per_quantity = { value = 0 }", "design.min_signals_per_quantity: must be a"),
+        ("min_values_per_quantity = { value = 0 }", "design.min_values_per_quantity: must be a"),
+        ("std_ddof = { value = 100 }", "design.std_ddof: must be 0 (population) or 1"),
+        ('percentile_method = { value = "bogus" }', "no percentile method 'bogus'"),
+        ('percentile_method = { value = "linaer" }', "did you mean 'linear'?"),
+    ],
+)
+def test_nonsense_design_values_are_refused(tmp_path: Path, line: str, message: str) -> None:
+    """A user profile that would switch off Method 2's design rules or break the
+    processing after the simulation is refused when it is read (exit 2), not used."""
+    from typer.testing import CliRunner
+
+    from railval.cli import app
+
+    user = tmp_path / "bad.toml"
+    user.write_text(f"[design]\n{line}\n")
+    with pytest.raises(InputError) as info:
+        load_profile(user)
+    assert any(message in p for p in info.value.problems), info.value.problems
+    result = CliRunner().invoke(app, ["limits", "--profile", str(user)], env={"COLUMNS": "300"})
+    assert result.exit_code == 2 and message in result.output, result.output

@@ -18,13 +18,29 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from railval.errors import InputError
+from railval.errors import InputError, unknown_name_message
 
 DEFAULT_PROFILE = "en14363-2016-method2"
 STATUSES = ("seed", "provisional", "user")
 FILTER_TYPES = ("lowpass", "bandpass")
 STATISTIC_KINDS = ("max", "percentile", "rms")
 MAX_RULES = ("larger_magnitude_abs", "larger_magnitude")
+# numpy.percentile's methods (numpy >= 1.22)
+PERCENTILE_METHODS = (
+    "inverted_cdf",
+    "averaged_inverted_cdf",
+    "closest_observation",
+    "interpolated_inverted_cdf",
+    "hazen",
+    "weibull",
+    "linear",
+    "median_unbiased",
+    "normal_unbiased",
+    "lower",
+    "higher",
+    "midpoint",
+    "nearest",
+)
 
 Status = Literal["seed", "provisional", "user"]
 
@@ -395,6 +411,30 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
             ("equal_sections_per_zone", str),
         )
     }
+    for key in (
+        "number_of_quantities",
+        "number_of_zones",
+        "min_sections_per_zone",
+        "min_signals_per_quantity",
+        "min_values_per_quantity",
+    ):
+        count = design_values.get(key)
+        if count is not None and isinstance(count.value, int) and count.value < 1:
+            r.problems.append(f"design.{key}: must be a count of at least 1, got {count.value}")
+    ddof = design_values.get("std_ddof")
+    if ddof is not None and isinstance(ddof.value, int) and ddof.value not in (0, 1):
+        r.problems.append(
+            f"design.std_ddof: must be 0 (population) or 1 (sample standard deviation), "
+            f"got {ddof.value}"
+        )
+    method = design_values.get("percentile_method")
+    if method is not None and isinstance(method.value, str):
+        if method.value not in PERCENTILE_METHODS:
+            r.problems.append(
+                "design.percentile_method: "
+                + unknown_name_message("percentile method", method.value, PERCENTILE_METHODS)
+                + f" (numpy's methods: {', '.join(PERCENTILE_METHODS)})"
+            )
     margin = design_values.get("filter_margin_s")
     if margin is not None and isinstance(margin.value, int | float):
         if not 0 <= margin.value < math.inf:
