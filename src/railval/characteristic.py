@@ -248,8 +248,16 @@ def _section_rows(
     # and lead-out, and whatever margins the measured file has, take the filters' edge
     # transients (docs/processing.md)
     margin = float(profile.design.filter_margin_s.value)
-    extent_m = filter_extent(t_m, duration, margin, measured_signals(case, frame))
-    extent_s = filter_extent(run.time, duration, margin, simulated_signals(case, run.outputs))
+    # every signal converted once: for the margins' extent and for the quantities
+    simulated_all = case.simulated_signals(run.outputs)
+    measured_all = case.measured_signals(frame)
+    quantity_of = profile.quantities.__getitem__
+    extent_s = filter_extent(
+        run.time, duration, margin, [(quantity_of(q), v) for q, _, v in simulated_all]
+    )
+    extent_m = filter_extent(
+        t_m, duration, margin, [(quantity_of(q), v) for q, _, v in measured_all]
+    )
     window_m = _window(t_m[extent_m], duration)
     window_s = _window(run.time[extent_s], duration)
     zone = profile.zones.get(section.zone)
@@ -260,17 +268,14 @@ def _section_rows(
         )
     )
     sim_signals, meas_signals, keys = [], [], []
-    for qid, signal_ids in case.quantities.items():
+    measured_by_key = {(qid, sid): values for qid, sid, values in measured_all}
+    for qid, sid, sim in simulated_all:
         q = profile.quantities[qid]
         if section.zone not in q.zones.value:
             continue
-        for sid in signal_ids:
-            spec = case.signals[sid]
-            sim = spec.simulated(run.outputs)[extent_s]
-            sim_signals.append((q, sim * factor(spec.fmu_unit, q.signal_unit)))
-            meas = frame[spec.measured_column].to_numpy(dtype=float)[extent_m]
-            meas_signals.append((q, meas * factor(spec.measured_unit, q.signal_unit)))
-            keys.append((qid, sid, q.unit))
+        sim_signals.append((q, sim[extent_s]))
+        meas_signals.append((q, measured_by_key[(qid, sid)][extent_m]))
+        keys.append((qid, sid, q.unit))
     common = dict(percentile_method=profile.design.percentile_method.value, profile=profile)
     simulated = characteristic_values(
         sim_signals,
@@ -310,31 +315,6 @@ def _window(t: np.ndarray, duration: float) -> slice:
     return slice(lo, hi)
 
 
-def simulated_signals(
-    case: Case, outputs: Mapping[str, np.ndarray]
-) -> list[tuple[Quantity, np.ndarray]]:
-    """Every (quantity, simulated signal in its signal unit) pair of the case."""
-    pairs = []
-    for qid, ids in case.quantities.items():
-        q = case.profile.quantities[qid]
-        for sid in ids:
-            spec = case.signals[sid]
-            pairs.append((q, spec.simulated(outputs) * factor(spec.fmu_unit, q.signal_unit)))
-    return pairs
-
-
-def measured_signals(case: Case, frame: pd.DataFrame) -> list[tuple[Quantity, np.ndarray]]:
-    """Every (quantity, measured signal in its signal unit) pair of the case."""
-    pairs = []
-    for qid, ids in case.quantities.items():
-        q = case.profile.quantities[qid]
-        for sid in ids:
-            spec = case.signals[sid]
-            values = frame[spec.measured_column].to_numpy(dtype=float)
-            pairs.append((q, values * factor(spec.measured_unit, q.signal_unit)))
-    return pairs
-
-
 def filter_extent(
     t: np.ndarray,
     duration: float,
@@ -350,8 +330,8 @@ def filter_extent(
 
     lo = int(np.searchsorted(t, -margin_s - 1e-9, side="left"))
     hi = int(np.searchsorted(t, duration + margin_s + 1e-9, side="right"))
-    start = int(np.searchsorted(t, -1e-9, side="left"))
-    end = int(np.searchsorted(t, duration + 1e-9, side="right"))
+    proper = _window(t, duration)
+    start, end = proper.start, proper.stop
     if signals:
         bad = np.zeros(t.size, dtype=bool)
         for q, values in signals:

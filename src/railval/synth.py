@@ -21,7 +21,7 @@ import pandas as pd
 from scipy import signal as sps
 
 from railval.case import Case, Section, load_case
-from railval.characteristic import filter_extent, simulated_signals
+from railval.characteristic import filter_extent
 from railval.errors import InputError
 from railval.io import atomic_directory
 from railval.schema import Key, read_table, unknown_key
@@ -347,7 +347,10 @@ def _measure(case: Case, recipe: dict[str, Any], rng: np.random.Generator, progr
                 run.time,
                 section.duration_s,
                 float(case.profile.design.filter_margin_s.value),
-                simulated_signals(case, run.outputs),
+                [
+                    (case.profile.quantities[qid], values)
+                    for qid, _, values in case.simulated_signals(run.outputs)
+                ],
             )
             keep = slice(keep.start, None)  # the whole lead-out: a recording goes on
             columns = {}

@@ -292,30 +292,24 @@ def _implausible(case: Case, where: str, measured: pd.DataFrame, inside: np.ndar
     problems = []
     seen: set[str] = set()
     t = measured.index.to_numpy(dtype=float)
-    for qid, signal_ids in case.quantities.items():
+    for qid, sid, values in case.measured_signals(measured):
         q = case.profile.quantities[qid]
-        for sid in signal_ids:
-            spec = case.signals.get(sid)
-            if spec is None or spec.measured_column not in measured.columns:
-                continue
-            if spec.measured_column in seen:
-                continue  # one problem a column
-            raw = pd.to_numeric(measured[spec.measured_column], errors="coerce")
-            values = raw.to_numpy(dtype=float) * factor(spec.measured_unit, q.signal_unit)
-            finite = np.isfinite(values)  # missing values are reported on their own
-            bad = np.flatnonzero(implausible_samples(q, values) & finite & inside)
-            if bad.size:
-                low, high = q.signal_plausible_range()
-                i = int(bad[0])
-                unit = _unit_text(q.signal_unit)
-                problems.append(
-                    f"{where}: column {spec.measured_column}: {bad.size} sample(s) outside "
-                    f"the plausible range [{low:g}, {high:g}]{unit} of {q.symbol} "
-                    f"signals (profile: quantities.{qid}.plausible.signal), first at data "
-                    f"row {i + 1} (time_s {t[i]:g}): {raw.iloc[i]:g}"
-                    + _unit_text(spec.measured_unit)
-                )
-                seen.add(spec.measured_column)
+        spec = case.signals[sid]
+        if spec.measured_column in seen:
+            continue  # one problem a column
+        finite = np.isfinite(values)  # missing values are reported on their own
+        bad = np.flatnonzero(implausible_samples(q, values) & finite & inside)
+        if bad.size:
+            low, high = q.signal_plausible_range()
+            i = int(bad[0])
+            raw = values[i] / factor(spec.measured_unit, q.signal_unit)
+            problems.append(
+                f"{where}: column {spec.measured_column}: {bad.size} sample(s) outside "
+                f"the plausible range [{low:g}, {high:g}]{_unit_text(q.signal_unit)} of "
+                f"{q.symbol} signals (profile: quantities.{qid}.plausible.signal), first at "
+                f"data row {i + 1} (time_s {t[i]:g}): {raw:g}{_unit_text(spec.measured_unit)}"
+            )
+            seen.add(spec.measured_column)
     return problems
 
 

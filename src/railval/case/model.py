@@ -146,6 +146,40 @@ class Case:
                     names.append(name)
         return names
 
+    def simulated_signals(
+        self, outputs: Mapping[str, np.ndarray]
+    ) -> list[tuple[str, str, np.ndarray]]:
+        """Every (quantity id, signal id, simulated signal in the quantity's signal unit)
+        of the case, from FMU output arrays."""
+        from railval.units import factor
+
+        pairs = []
+        for qid, ids in self.quantities.items():
+            unit = self.profile.quantities[qid].signal_unit
+            for sid in ids:
+                spec = self.signals[sid]
+                pairs.append((qid, sid, spec.simulated(outputs) * factor(spec.fmu_unit, unit)))
+        return pairs
+
+    def measured_signals(self, frame: Any) -> list[tuple[str, str, np.ndarray]]:
+        """Every (quantity id, signal id, measured signal in the quantity's signal unit)
+        of the case whose column ``frame`` (a measured DataFrame) has; a sample that is
+        not a number becomes NaN (the check reports it as missing)."""
+        import pandas as pd
+
+        from railval.units import factor
+
+        pairs = []
+        for qid, ids in self.quantities.items():
+            unit = self.profile.quantities[qid].signal_unit
+            for sid in ids:
+                spec = self.signals[sid]
+                if spec.measured_column in frame.columns:
+                    column = pd.to_numeric(frame[spec.measured_column], errors="coerce")
+                    values = column.to_numpy(dtype=float)
+                    pairs.append((qid, sid, values * factor(spec.measured_unit, unit)))
+        return pairs
+
     def section_start_values(self, section: Section) -> dict[str, Any]:
         """Start values of one section's run: the speed, the case's, the section's."""
         return {self.speed_parameter: section.speed, **self.start_values, **section.start_values}

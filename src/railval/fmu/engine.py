@@ -153,3 +153,18 @@ def discrete_changes(spec: RunSpec) -> np.ndarray:
     times = np.unique(spec.input_time[1:][change])
     eps = 1e-12 * max(1.0, abs(spec.stop_time))
     return times[(times > spec.start_time) & (times <= spec.stop_time + eps)]
+
+
+def changes_off_grid(spec: RunSpec, step: float) -> np.ndarray:
+    """The discrete-input changes (:func:`discrete_changes`) that fall between the
+    communication points ``start_time + k * step``."""
+    changes = discrete_changes(spec)
+    k = np.round((changes - spec.start_time) / step)
+    eps = 1e-9 * max(1.0, abs(spec.stop_time))
+    return changes[np.abs(spec.start_time + k * step - changes) > eps]
+
+
+def variable_communication_step(model_description: Any) -> bool:
+    """Whether a Co-Simulation FMU accepts communication steps of varying size."""
+    cs = model_description.coSimulation
+    return bool(cs is not None and cs.canHandleVariableCommunicationStepSize)

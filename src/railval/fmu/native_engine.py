@@ -35,7 +35,15 @@ from railval.fmu import binding
 from railval.fmu import native_kernels as nk
 from railval.fmu import sundials as sd
 from railval.fmu.description import Interface
-from railval.fmu.engine import RawResult, Reuse, RunSpec, discrete_changes, register
+from railval.fmu.engine import (
+    RawResult,
+    Reuse,
+    RunSpec,
+    changes_off_grid,
+    discrete_changes,
+    register,
+    variable_communication_step,
+)
 from railval.fmu.fmpy_engine import FmpyEngine
 from railval.fmu.newton_solver import StructuredSolver
 from railval.fmu.package import FmuPackage
@@ -355,12 +363,8 @@ class NativeEngine(FmpyEngine):
             )
         out[0] = self._get_outputs([int(v) for v in out_vr])
         extra.record(0)
-        changes = discrete_changes(spec)
-        sub = spec.output_interval / n_sub
-        k = np.round((changes - spec.start_time) / sub)
-        eps = 1e-9 * max(1.0, abs(spec.stop_time))
-        off_grid = changes[np.abs(spec.start_time + k * sub - changes) > eps]
-        if off_grid.size and self._variable_steps():
+        off_grid = changes_off_grid(spec, spec.output_interval / n_sub)
+        if off_grid.size and variable_communication_step(self.package.model_description):
             # a discrete input takes each new value at its own instant: communication
             # points there too, as FMPy adds them (a Python loop; the compiled one has a
             # fixed step)
@@ -391,10 +395,6 @@ class NativeEngine(FmpyEngine):
                 extra.record(row)
             i = done
         self._instance.terminate()
-
-    def _variable_steps(self) -> bool:
-        cs = self.package.model_description.coSimulation
-        return bool(cs is not None and cs.canHandleVariableCommunicationStepSize)
 
     def _run_cs_split(
         self,

@@ -10,6 +10,7 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections.abc import Mapping, Sequence
@@ -38,7 +39,8 @@ from railval.fmu.engine import (
     RawResult,
     Reuse,
     RunSpec,
-    discrete_changes,
+    changes_off_grid,
+    variable_communication_step,
 )
 from railval.fmu.package import FmuPackage
 
@@ -458,20 +460,16 @@ class Fmu:
         on; the warning names the inputs."""
         if self.interface != "CoSimulation" or not spec.discrete_inputs:
             return []
-        cs = self.package.model_description.coSimulation
-        if cs is not None and cs.canHandleVariableCommunicationStepSize:
+        if variable_communication_step(self.package.model_description):
             return []
         step = spec.output_interval
         if self._engine.name == "native" and spec.communication_step:
             step = spec.communication_step
         late = []
         for name in spec.discrete_inputs:
-            one = RunSpec(**{**vars(spec), "discrete_inputs": (name,)})
-            changes = discrete_changes(one)
-            k = np.round((changes - spec.start_time) / step)
-            off = np.abs(spec.start_time + k * step - changes) > 1e-9 * max(1.0, spec.stop_time)
-            if off.any():
-                late.append(f"{name} (first at t = {changes[off][0]:.6g} s)")
+            off = changes_off_grid(dataclasses.replace(spec, discrete_inputs=(name,)), step)
+            if off.size:
+                late.append(f"{name} (first at t = {off[0]:.6g} s)")
         if not late:
             return []
         return [
