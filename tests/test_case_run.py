@@ -327,14 +327,10 @@ def test_measured_mdf4_gives_the_same_values(
         sections = pd.read_csv(folder / "sections.csv", dtype={"id": str})
         sections["measured_t0_s"] = np.where(sections["id"] == section, 1000.0, np.nan)
         sections.to_csv(folder / "sections.csv", index=False)
-        text = (folder / "case.toml").read_text()
-        (folder / "case.toml").write_text(
-            text.replace("[simulation]", "[measured]\nmdf_raster_s = 0.01\n\n[simulation]")
-        )
         case = load_case(folder)
         assert check_case(case).problems == []
         mdf_values = run_case(case, prepare_fmu(case), RunSettings(workers=2)).characteristic
-        # asammdf stores float64 samples: the same numbers up to the raster's time axis
+        # asammdf stores float64 samples, read on their own time axis: the same numbers
         pd.testing.assert_frame_equal(mdf_values, nominal_run.values, rtol=1e-9)
 
 

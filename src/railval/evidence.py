@@ -73,7 +73,10 @@ def write_bag(
     ended = datetime.now(UTC)
     stamp = ended.strftime("%Y%m%dT%H%M%S%fZ")
     name = f"{stamp}-{uuid.uuid4().hex[:8]}"
-    target = case.root / "runs" / name
+    runs = case.root / "runs"
+    if runs.is_symlink():
+        raise InputError("a symbolic link; run folders are written only inside the case", path=runs)
+    target = runs / name
     with atomic_directory(target) as partial:
         inputs = partial / "inputs"
         outputs = partial / "outputs"
@@ -93,7 +96,7 @@ def write_bag(
                 "External-Description": f"railval {__version__} run of case {case.name}",
                 "External-Identifier": name,
                 "Railval-Case": case.name,
-                "Railval-Verdict": result.method2.verdict,
+                "Railval-Verdict": result.method2.verdict_text,
                 "Railval-Synthetic": "yes" if case.synthetic else "no",
             },
             checksums=["sha256"],
@@ -110,11 +113,19 @@ def _copy_inputs(result: RunResult, inputs: Path) -> None:
     inputs.mkdir()
     shutil.copy2(case.root / "case.toml", inputs / "case.toml")
     shutil.copy2(case.root / "sections.csv", inputs / "sections.csv")
-    for kind, file_of in (("track", case.track_file), ("measured", case.measured_file)):
-        (inputs / kind).mkdir()
-        for section in case.sections:
-            source = file_of(section)
-            shutil.copy2(source, inputs / kind / source.name)
+    (inputs / "track").mkdir()
+    (inputs / "measured").mkdir()
+    for section in case.sections:
+        source = case.track_file(section)
+        shutil.copy2(source, inputs / "track" / source.name)
+        if section.recording is None:
+            source = case.measured_file(section)
+            shutil.copy2(source, inputs / "measured" / source.name)
+    for name in sorted({s.recording for s in case.sections if s.recording is not None}):
+        source = case.recordings[name].path  # inside the case folder (checked on loading)
+        target = inputs / source.relative_to(case.root.resolve())
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(source, target)
     (inputs / "profile.toml").write_text(case.profile.to_toml(), encoding="utf-8")
     fmu = result.fmu_path or case.fmu_path
     (inputs / "fmu").mkdir()

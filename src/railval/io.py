@@ -16,6 +16,75 @@ import pandas as pd
 from railval.errors import InputError
 
 
+def require_file(path: str | Path, what: str = "file") -> Path:
+    """``path`` when it is a regular file; otherwise InputError saying what it is instead
+    (missing, a directory, a FIFO or device: such a path is never opened, so a FIFO
+    cannot block railval)."""
+    path = Path(path)
+    if path.is_file():
+        return path
+    if not path.exists():
+        raise InputError(f"{what} not found", path=path)
+    kind = "a directory" if path.is_dir() else _special_kind(path)
+    raise InputError(f"{what} expected, but this is {kind}", path=path)
+
+
+def _special_kind(path: Path) -> str:
+    import stat
+
+    mode = path.stat().st_mode
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe), not a regular file"
+    if stat.S_ISSOCK(mode):
+        return "a socket, not a regular file"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device, not a regular file"
+    return "not a regular file"
+
+
+def decode_text(raw: bytes, path: Path, what: str, *, bom_ok: bool = False) -> str:
+    """``raw`` as UTF-8 text; an InputError naming what is wrong otherwise: a UTF-16 or
+    UTF-32 file (by its byte-order mark or its zero bytes), a UTF-8 byte-order mark
+    where the format has none (TOML; ``bom_ok`` accepts it, as spreadsheet CSVs have
+    it), or the first byte that is not UTF-8."""
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")) or (len(raw) > 1 and b"\x00" in raw[:64]):
+        raise InputError(
+            f"{what} is UTF-16 or UTF-32 encoded; railval reads UTF-8: save it as UTF-8",
+            path=path,
+        )
+    if raw.startswith(b"\xef\xbb\xbf"):
+        if not bom_ok:
+            raise InputError(
+                f"{what} starts with a UTF-8 byte-order mark (BOM), which TOML does not "
+                "allow: save it as UTF-8 without BOM",
+                path=path,
+            )
+        raw = raw[3:]
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise InputError(
+            f"{what} is not UTF-8 text: byte 0x{raw[exc.start]:02x} on line {line} "
+            "(save it as UTF-8)",
+            path=path,
+        ) from exc
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """A TOML file (``what`` names it in errors: "case.toml", "profile", "recipe"), with
+    clear errors for a missing or special file, an encoding other than UTF-8, a BOM and
+    TOML syntax."""
+    import tomllib
+
+    path = require_file(path, what)
+    text = decode_text(path.read_bytes(), path, what)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{what} is not valid TOML: {exc}", path=path) from exc
+
+
 def read_input_csv(path: str | Path) -> pd.DataFrame:
     """Read a CSV whose first column is time [s] and the others are signals.
 

@@ -234,6 +234,11 @@ class Profile:
     quantities: Mapping[str, Quantity]
     rules: Mapping[str, Rule]
     tree: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    relaxed: tuple[str, ...] = ()  # design rules below the seeds' minima, as "key = value"
+
+    def relaxed_text(self) -> str:
+        """``seed design rules relaxed: min_sections_per_zone = 2``; ``""`` when none is."""
+        return f"seed design rules relaxed: {', '.join(self.relaxed)}" if self.relaxed else ""
 
     def to_toml(self) -> str:
         """The effective profile (shipped values merged with the user's) as one TOML file
@@ -361,7 +366,8 @@ _QUANTITY = {
 }
 _LAYOUT: dict[str, Any] = {
     "profile": {"id": None, "title": None, "version": None, "description": None},
-    "design": {k: _SOURCED for k in Design.__dataclass_fields__},
+    "design": {k: _SOURCED for k in Design.__dataclass_fields__}
+    | {"relax_seed_design_rules": None},
     "zones": {
         "*": {
             "name": None,
@@ -446,6 +452,7 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
         r.problems.append(
             f"design.equal_sections_per_zone: '{rule.value}' is neither 'error' nor 'warning'"
         )
+    relaxed = _seed_floor(design_values, design_node, r.problems)
     zones: dict[int, Zone] = {}
     for key, node in tree.get("zones", {}).items():
         where = f"zones.{key}"
@@ -539,7 +546,49 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
         quantities=quantities,
         rules=rules,
         tree=copy.deepcopy(dict(tree)),
+        relaxed=relaxed,
     )
+
+
+# the seeds' minima of the Method 2 design ([seed-slides] in docs/sources.md): a profile
+# goes below them only with design.relax_seed_design_rules = true, and every verdict says so
+SEED_MINIMA: dict[str, int | str] = {
+    "min_sections_per_zone": 3,
+    "min_signals_per_quantity": 2,
+    "min_values_per_quantity": 24,
+    "equal_sections_per_zone": "error",
+}
+
+
+def _seed_floor(
+    values: Mapping[str, Sourced | None], node: Mapping[str, Any], problems: list[str]
+) -> tuple[str, ...]:
+    """The design rules below the seeds' minima (:data:`SEED_MINIMA`), as ``key = value``;
+    a problem for each unless ``design.relax_seed_design_rules = true``."""
+    flag = node.get("relax_seed_design_rules", False) if isinstance(node, Mapping) else False
+    if not isinstance(flag, bool):
+        problems.append(f"design.relax_seed_design_rules: expected true or false, got {flag!r}")
+        flag = False
+    relaxed = []
+    for key, floor in SEED_MINIMA.items():
+        v = values.get(key)
+        if v is None:
+            continue
+        below = (
+            v.value != floor
+            if isinstance(floor, str)
+            else (isinstance(v.value, int) and v.value < floor)
+        )
+        if below:
+            shown = f"'{v.value}'" if isinstance(v.value, str) else str(v.value)
+            relaxed.append(f"{key} = {shown}")
+            if not flag:
+                problems.append(
+                    f"design.{key} = {shown} is below the seeds' Method 2 design "
+                    f"({key} = {floor!r}): set design.relax_seed_design_rules = true to "
+                    "accept it (every verdict then says the rules were relaxed)"
+                )
+    return tuple(relaxed) if flag else ()
 
 
 def order_problem(kind: str, order: int, zero_phase: bool) -> str | None:
@@ -631,13 +680,9 @@ def _check_quantity(
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
-    try:
-        with path.open("rb") as handle:
-            return tomllib.load(handle)
-    except FileNotFoundError as exc:
-        raise InputError("profile file not found", path=path) from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"profile is not valid TOML: {exc}", path=path) from exc
+    from railval.io import read_toml
+
+    return read_toml(path, "profile")
 
 
 def shipped_profiles() -> list[str]:

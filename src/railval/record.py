@@ -111,6 +111,7 @@ class RunRecord:
     settings: dict[str, Any] = field(default_factory=dict)
     timings_s: dict[str, float] = field(default_factory=dict)
     created_utc: str = ""
+    relaxed_design_rules: list[str] = field(default_factory=list)  # below the seeds' minima
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values for JSON."""

@@ -137,14 +137,31 @@ def _drawn(x: float | None) -> float:
     return SYMBOL_LIMIT if x is None else float(x)
 
 
+def _archived_measured(inputs: Path) -> dict[str, pd.DataFrame]:
+    """The measured signals of each section of an archived run's inputs, read as the run
+    read them (own files or cut from recordings; :func:`railval.case.read_measured_data`);
+    a section whose data cannot be read is left out of the plots."""
+    from railval.case import load_case, read_measured_data
+    from railval.errors import InputError
+
+    try:
+        case = load_case(inputs, profile_file=inputs / "profile.toml")
+    except InputError:
+        return {}
+    frames = {}
+    for section in case.sections:
+        data = read_measured_data(case, section)
+        if not data.problems:
+            frames[section.id] = data.frame
+    return frames
+
+
 def render_report(root: Path) -> str:
     """The report's HTML for a bag's payload folder ``root`` (a run's ``data/``)."""
     import tomllib
 
     from jinja2 import Environment, select_autoescape
 
-    from railval.case.model import data_file
-    from railval.case.read import read_table
     from railval.profile import load_profile
 
     provenance = json.loads((root / "provenance.json").read_text(encoding="utf-8"))
@@ -156,6 +173,7 @@ def render_report(root: Path) -> str:
     profile = load_profile(inputs / "profile.toml")
     sections = pd.read_csv(inputs / "sections.csv", dtype={"id": str})
     failed = record.get("failed_sections", {})
+    archived_measured = _archived_measured(inputs)
     quantities = []
     for q in method2["quantities"]:
         decimals = max(0, 2 - math.floor(math.log10(q["limit_std"]))) if q["limit_std"] else 3
@@ -202,12 +220,7 @@ def render_report(root: Path) -> str:
         sim_file = outputs / "simulated" / f"{sid}.parquet"
         if not sim_file.is_file():
             continue
-        measured_path = data_file(inputs / "measured", sid)
-        measured = (
-            read_table(measured_path, "time_s")
-            if measured_path.suffix in (".csv", ".parquet")
-            else pd.DataFrame()
-        )
+        measured = archived_measured.get(sid, pd.DataFrame())
         specs = {
             k: {
                 "fmu_output": v["fmu_output"],
@@ -269,6 +282,7 @@ def render_report(root: Path) -> str:
         provisional_values=len(profile.provisional_values()),
         all_values=len(profile.all_values()),
         verdict_class=record["verdict"].replace(" ", "-"),
+        relaxed=method2.get("relaxed_design_rules") or [],
         quantities=quantities,
         bar_png=bar_png,
         zones=zones,

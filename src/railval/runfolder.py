@@ -56,6 +56,7 @@ def run_record(result: RunResult, stamp: str) -> RunRecord:
         settings=result.settings.to_dict(),
         timings_s=dict(result.timings),
         created_utc=stamp,
+        relaxed_design_rules=list(result.method2.relaxed_design_rules),
     )
 
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +22,7 @@ from scipy import signal as sps
 from railval.case import Case, Section, load_case
 from railval.characteristic import filter_extent
 from railval.errors import InputError
-from railval.io import atomic_directory
+from railval.io import atomic_directory, read_toml
 from railval.schema import Key, read_table, unknown_key
 from railval.simulation import prepare_fmu, simulate_section
 from railval.track import LEVELS, design_geometry, synthesize
@@ -135,12 +134,7 @@ def read_recipe(path: str | Path) -> dict[str, Any]:
         Unreadable file, not TOML, or any problem of the recipe.
     """
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise InputError("recipe not found", path=path) from exc
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"recipe is not valid TOML: {exc}", path=path) from exc
+    raw = read_toml(path, "recipe")
     problems: list[str] = []
     for table in raw:
         if table not in RECIPE_SCHEMA:

@@ -15,8 +15,9 @@ import numpy as np
 import pandas as pd
 
 from railval import compliance
+from railval.case.measured import read_measured_data
 from railval.case.model import Case, Section
-from railval.case.read import read_measured, read_track
+from railval.case.read import read_track
 from railval.errors import InputError, unknown_name_message
 from railval.track import CHANNEL_UNITS
 from railval.units import describe_si, si_form
@@ -58,6 +59,14 @@ def check_case(case: Case, fmu: FmuDescription | None = None) -> CaseCheck:
     """
     result = CaseCheck()
     profile = case.profile
+    runs = case.root / "runs"
+    if runs.is_symlink() or (runs.exists() and not runs.is_dir()):
+        result.problems.append(
+            f"{runs}: "
+            + ("a symbolic link" if runs.is_symlink() else "not a folder")
+            + "; railval writes its run folders only into a real runs/ folder inside the "
+            "case folder: remove it"
+        )
     for qid in case.quantities:
         result.add(
             compliance.sampling_rate(
@@ -188,7 +197,10 @@ def _unit_problem(
 
 
 def _check_track(case: Case, section: Section) -> list[str]:
-    path = case.track_file(section)
+    try:
+        path = case.track_file(section)
+    except InputError as exc:
+        return [f"section {section.id}: {exc}"]
     where = f"section {section.id}, {path.relative_to(case.root)}"
     try:
         track = read_track(case, section)
@@ -216,6 +228,28 @@ def _check_track(case: Case, section: Section) -> list[str]:
                 f"need {need[0]:g} .. {need[1]:g} m"
             )
     problems.extend(_non_finite(where, track, case.track_inputs, "m"))
+    problems.extend(_implausible_track(where, track, case.track_inputs))
+    return problems
+
+
+def _implausible_track(where: str, track: pd.DataFrame, channels: Any) -> list[str]:
+    """Track channels outside their plausible ranges (:mod:`railval.case.plausible`)."""
+    from railval.case.plausible import PLAUSIBLE, TRACK_CHANNEL_RANGE
+
+    problems = []
+    x = track.index.to_numpy(dtype=float)
+    for channel in (c for c in channels if c in track.columns):
+        rule = PLAUSIBLE[TRACK_CHANNEL_RANGE[channel]]
+        values = pd.to_numeric(track[channel], errors="coerce").to_numpy(dtype=float)
+        with np.errstate(invalid="ignore"):
+            bad = np.flatnonzero(np.isfinite(values) & (np.abs(values) > rule.high))
+        if bad.size:
+            i = int(bad[0])
+            problems.append(
+                f"{where}: column {channel}: {bad.size} value(s) beyond the plausible "
+                f"|{channel}| <= {rule.high:g} {rule.unit}, first {values[i]:g} at "
+                f"{x[i]:g} m ({rule.source})"
+            )
     return problems
 
 
@@ -235,45 +269,32 @@ def _non_finite(where: str, frame: pd.DataFrame, columns: Any, unit: str) -> lis
 
 
 def _check_measured(case: Case, section: Section, result: CaseCheck) -> None:
-    path = case.measured_file(section)
-    where = f"section {section.id}, {path.relative_to(case.root)}"
-    try:
-        measured = read_measured(case, section)
-    except InputError as exc:
-        result.problems.append(f"{where}: {exc.message}")
+    data = read_measured_data(case, section)
+    result.problems.extend(data.problems)
+    result.warnings.extend(data.notes)
+    if data.problems:
         return
-    columns = {
-        s.measured_column
-        for sid in {x for q in case.quantities.values() for x in q}
-        if (s := case.signals.get(sid)) is not None
-    }
-    missing = sorted(c for c in columns if c not in measured.columns)
-    if missing:
-        result.problems.append(f"{where}: missing column(s) {', '.join(missing)}")
+    where = f"section {section.id}, {data.label}"
+    # the sampling rule on each channel's own rate, before any resampling
+    for column in case.measured_columns():
+        rate = data.rates_hz.get(column)
+        if rate is None:
+            continue
+        for qid, ids in case.quantities.items():
+            if any(case.signals[s].measured_column == column for s in ids):
+                finding = compliance.sampling_rate(
+                    case.profile, case.profile.quantities[qid], rate, f"{where}, channel {column}"
+                )
+                if finding is not None:
+                    result.add(finding)
+                    break
+    measured = data.frame
     t = measured.index.to_numpy(dtype=float)
-    if t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
-        result.problems.append(f"{where}: time_s is not strictly increasing")
-        return
-    dt = np.diff(t)
-    if dt.max() > 1.5 * np.median(dt):
-        k = int(np.argmax(dt))
-        result.problems.append(f"{where}: gap of {dt[k]:g} s in time_s at {t[k]:g} s")
-    rate = 1.0 / float(np.median(dt))
-    for qid in case.quantities:
-        finding = compliance.sampling_rate(case.profile, case.profile.quantities[qid], rate, where)
-        if finding is not None:
-            result.add(finding)
-            break
-    duration = section.duration_s
-    if t[0] > 1e-6 or t[-1] < duration - 1.5 / rate:
-        result.problems.append(
-            f"{where}: covers {t[0]:g} .. {t[-1]:g} s; the section takes "
-            f"{duration:.3f} s at {section.speed * 3.6:g} km/h"
-        )
     # within the section: samples before and after it are the filters' margins, and the
     # processing leaves out those that are not finite or implausible (docs/processing.md)
-    inside = (t >= -1e-9) & (t <= duration + 1e-9)
-    result.problems.extend(_non_finite(where, measured[inside], sorted(columns), "s"))
+    inside = (t >= -1e-9) & (t <= section.duration_s + 1e-9)
+    columns = sorted(case.measured_columns())
+    result.problems.extend(_non_finite(where, measured[inside], columns, "s"))
     result.problems.extend(_implausible(case, where, measured, inside))
 
 

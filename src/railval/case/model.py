@@ -20,7 +20,7 @@ from railval.profile import Profile
 
 SECTION_COLUMNS = ("id", "zone", "start_m", "end_m", "speed_kmh", "radius_m", "cant_mm")
 START_PREFIX = "start:"  # sections.csv columns giving per-section FMU start values
-DATA_SUFFIXES = (".parquet", ".csv", ".mf4")  # track and measured files, in this order
+DATA_SUFFIXES = (".parquet", ".csv", ".mf4", ".tdms")  # track and measured files, in order
 
 
 class CaseError(InputError):
@@ -56,6 +56,33 @@ class SignalSpec:
 
 
 @dataclass(frozen=True)
+class RecordingSpec:
+    """A whole-run recording that sections are cut from (``[recordings.NAME]``).
+
+    Attributes
+    ----------
+    name
+        The key in case.toml, which sections.csv's ``recording`` column names.
+    path
+        The file (inside the case folder).
+    position_channel
+        The channel of the position along the run (odometer) that cuts the sections by
+        position; ``None``: sections are cut by time (``recording_start_s``).
+    position_unit
+        The position channel's unit where the file declares none. [m, km, ...]
+    time_column
+        CSV/Parquet: the time column [s]; TDMS: a time channel where channels have no
+        waveform increment.
+    """
+
+    name: str
+    path: Path
+    position_channel: str | None = None
+    position_unit: str = "m"
+    time_column: str = "time_s"
+
+
+@dataclass(frozen=True)
 class Section:
     """One test section. Distances [m], speed [m/s], radius [m] (inf = straight)."""
 
@@ -69,6 +96,10 @@ class Section:
     start_values: Mapping[str, Any] = field(default_factory=dict)
     measured_t0_s: float | None = None  # MDF: time of the section start in the file [s]
     stated_cant_deficiency_mm: float | None = None  # as written in sections.csv [mm]
+    recording: str | None = None  # a [recordings.NAME] the section is cut from
+    recording_start_m: float | None = None  # position channel at the section start [m]
+    recording_end_m: float | None = None  # position channel at the section end [m]
+    recording_start_s: float | None = None  # recording time at the section start [s]
 
     @property
     def length_m(self) -> float:
@@ -106,7 +137,6 @@ class Case:
     start_values: Mapping[str, Any]
     lead_in_m: float
     output_rate_hz: float
-    mdf_raster_s: float | None
     wheelsets: Mapping[str, float]
     track_inputs: Mapping[str, str]
     signals: Mapping[str, SignalSpec]
@@ -118,6 +148,8 @@ class Case:
     speed_parameter: str = "speed"
     profile_ref: str = ""  # as written in case.toml: a shipped name or a file in the case
     lead_out_m: float = 0.0  # simulated beyond the section end, a filter margin [m]
+    recordings: Mapping[str, RecordingSpec] = field(default_factory=dict)
+    resample_hz: float | None = None  # [measured] resample_hz: explicit resampling [Hz]
 
     def fmu_options(self) -> dict[str, Any]:
         """Keyword arguments of :class:`railval.fmu.Fmu` for this case."""
@@ -131,11 +163,24 @@ class Case:
 
     def track_file(self, section: Section) -> Path:
         """The section's track file (inside ``track/``)."""
-        return data_file(self.root / "track", section.id)
+        return data_file(self.root / "track", section.id, self.root)
 
     def measured_file(self, section: Section) -> Path:
-        """The section's measured-signal file (inside ``measured/``)."""
-        return data_file(self.root / "measured", section.id)
+        """The section's measured-signal file: its recording's, or its own file inside
+        ``measured/``."""
+        if section.recording is not None:
+            return self.recordings[section.recording].path
+        return data_file(self.root / "measured", section.id, self.root)
+
+    def measured_columns(self) -> dict[str, str]:
+        """Measured column (channel address) -> the unit case.toml reads it in, for every
+        signal a quantity uses, in first-use order."""
+        columns: dict[str, str] = {}
+        for ids in self.quantities.values():
+            for sid in ids:
+                spec = self.signals[sid]
+                columns.setdefault(spec.measured_column, spec.measured_unit)
+        return columns
 
     def fmu_outputs(self) -> list[str]:
         """FMU outputs the case's signals need, in first-use order."""
@@ -185,10 +230,11 @@ class Case:
         return {self.speed_parameter: section.speed, **self.start_values, **section.start_values}
 
 
-def data_file(folder: Path, stem: str) -> Path:
+def data_file(folder: Path, stem: str, root: Path | None = None) -> Path:
     """``folder/stem`` with the first data suffix that exists (else ``.csv``); refuses a
     stem that would leave ``folder`` (the loader only accepts safe ids, this is the
-    second line of defence)."""
+    second line of defence), and a path that leaves the case folder ``root`` once
+    symbolic links are resolved (``folder`` itself a link included)."""
     for suffix in DATA_SUFFIXES:
         path = folder / f"{stem}{suffix}"
         if path.is_file():
@@ -196,6 +242,8 @@ def data_file(folder: Path, stem: str) -> Path:
     else:
         path = folder / f"{stem}.csv"
     inside(path, folder)
+    if root is not None:
+        inside(path, root)
     return path
 
 

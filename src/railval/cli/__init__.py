@@ -21,6 +21,7 @@ from railval import __version__
 from railval.cli import case as case_commands
 from railval.cli import evidence as evidence_commands
 from railval.cli import fmu as fmu_commands
+from railval.cli.channels import channels
 from railval.cli.common import CONTEXT, VERBOSITY, ExitCode, console, internal_error
 from railval.cli.limits import limits
 from railval.cli.robustness import robustness
@@ -41,6 +42,7 @@ app = typer.Typer(
 app.add_typer(fmu_commands.app, name="fmu")
 app.command("limits")(limits)
 app.add_typer(case_commands.app, name="case")
+app.command("channels")(channels)
 app.command("run")(case_commands.run)
 app.command("synth")(case_commands.synth)
 app.command("demo")(case_commands.demo)

@@ -259,7 +259,8 @@ def render(result) -> None:  # type: ignore[no-untyped-def]
     console.print(
         # the sections are processed here while the workers simulate the next ones: the
         # processing time is mostly inside the simulation's, not after it
-        f"[bold {color}]verdict: {m2.verdict}[/]  (simulation {t['simulation_s']:.1f} s, "
+        f"[bold {color}]verdict: {escape(m2.verdict_text)}[/]  "
+        f"(simulation {t['simulation_s']:.1f} s, "
         f"processing {t['processing_s']:.2f} s meanwhile, scoring {t['scoring_s']:.3f} s)"
     )
     if result.folder is not None:

@@ -87,6 +87,15 @@ class Method2Result:
     quantities: tuple[QuantityScore, ...]
     findings: tuple[Finding, ...] = field(default_factory=tuple)
     provisional_limits: tuple[str, ...] = ()
+    relaxed_design_rules: tuple[str, ...] = ()  # below the seeds' minima, as "key = value"
+
+    @property
+    def verdict_text(self) -> str:
+        """The verdict with the relaxed seed design rules, where the profile relaxed any:
+        ``validated (seed design rules relaxed: min_sections_per_zone = 2)``."""
+        if not self.relaxed_design_rules:
+            return self.verdict
+        return f"{self.verdict} (seed design rules relaxed: {', '.join(self.relaxed_design_rules)})"
 
     @property
     def errors(self) -> tuple[Finding, ...]:

@@ -180,4 +180,5 @@ def score(
         quantities=tuple(scores),
         findings=tuple(findings),
         provisional_limits=provisional,
+        relaxed_design_rules=profile.relaxed,
     )
