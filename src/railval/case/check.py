@@ -272,8 +272,6 @@ def _check_measured(case: Case, section: Section, result: CaseCheck) -> None:
     data = read_measured_data(case, section)
     result.problems.extend(data.problems)
     result.warnings.extend(data.notes)
-    if data.problems:
-        return
     where = f"section {section.id}, {data.label}"
     # the sampling rule on each channel's own rate, before any resampling
     for column in case.measured_columns():
@@ -288,6 +286,8 @@ def _check_measured(case: Case, section: Section, result: CaseCheck) -> None:
                 if finding is not None:
                     result.add(finding)
                     break
+    if data.problems:
+        return
     measured = data.frame
     t = measured.index.to_numpy(dtype=float)
     # within the section: samples before and after it are the filters' margins, and the

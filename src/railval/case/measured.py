@@ -155,7 +155,7 @@ def read_measured_data(case: Case, section: Section) -> MeasuredData:
     rates, axis_problems = _time_axes(converted, where, resample=case.resample_hz is not None)
     problems += axis_problems
     if problems:
-        return _refused(label, problems, notes)
+        return _refused(label, problems, notes, rates)
     if case.resample_hz is not None:
         t, values = _resample(converted, case.resample_hz, t0)
         slower = {c: r for c, r in rates.items() if r > case.resample_hz * (1 + 1e-9)}
@@ -176,8 +176,15 @@ def read_measured_data(case: Case, section: Section) -> MeasuredData:
     return MeasuredData(frame, label, rates, (), tuple(notes), case.resample_hz)
 
 
-def _refused(label: str, problems: list[str], notes: list[str] | None = None) -> MeasuredData:
-    return MeasuredData(pd.DataFrame(), label, {}, tuple(problems), tuple(notes or ()))
+def _refused(
+    label: str,
+    problems: list[str],
+    notes: list[str] | None = None,
+    rates: Mapping[str, float] | None = None,
+) -> MeasuredData:
+    return MeasuredData(
+        pd.DataFrame(), label, dict(rates or {}), tuple(problems), tuple(notes or ())
+    )
 
 
 def _relative(path: Path, root: Path) -> str:

@@ -1,0 +1,194 @@
+"""Whole-run recordings: the demo case's measured data written as one MDF4 (and one CSV)
+recording as a data acquisition writes it (forces in kN, accelerations in m/s², a
+position channel, a second channel group at 25 Hz holding a duplicate name), cut into
+the 16 sections by position, gives the per-section demo's characteristic values."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from railval.case import check_case, load_case, read_measured_data
+from railval.characteristic import section_values
+from railval.recordings import list_channels
+
+ROOT = Path(__file__).parents[1]
+DEMO = ROOT / "cases" / "coach-demo"
+KN = ("SumY_ws1", "SumY_ws4", "Q_ws1_outer", "Q_ws3_outer")
+RATE = 200.0
+
+
+def _whole_run(case) -> tuple[np.ndarray, dict[str, np.ndarray]]:  # type: ignore[no-untyped-def]
+    """The sections' measured files (margins included) one after the other on one
+    200 Hz clock, 1 s of missing samples between them while the odometer runs on to the
+    next (missing: the processing's filter margins end there, as they end at the end of
+    a section's own file, so that the values can agree to rounding)."""
+    dt = 1.0 / RATE
+    times, position = [], []
+    columns: dict[str, list[np.ndarray]] = {}
+    clock, last = 0.0, 0.0
+    for section in sorted(case.sections, key=lambda s: s.start_m):
+        frame = pd.read_parquet(case.measured_file(section))
+        t = frame["time_s"].to_numpy()
+        fill = clock + np.arange(200) * dt
+        offset = fill[-1] + dt - t[0]  # recording time of the section start
+        first = section.start_m + section.speed * t[0]
+        times += [fill, offset + t]
+        position += [np.linspace(last, first, 201)[:-1], section.start_m + section.speed * t]
+        for c in frame.columns.drop("time_s"):
+            columns.setdefault(c, []).extend([np.full(fill.size, np.nan), frame[c].to_numpy()])
+        clock, last = offset + t[-1] + dt, position[-1][-1]
+    values = {c: np.concatenate(v) for c, v in columns.items()}
+    for c in KN:
+        values[c] = values[c] / 1000.0  # the DAQ's kN
+    values["odometer"] = np.concatenate(position)
+    return np.concatenate(times), values
+
+
+def _unit(column: str) -> str:
+    if column in KN:
+        return "kN"
+    if column == "odometer":
+        return "m"
+    return "" if column.startswith("YQ") else "m/s²"
+
+
+def _write_mdf(path: Path, t: np.ndarray, values: dict[str, np.ndarray]) -> None:
+    from asammdf import MDF, Signal
+
+    mdf = MDF(version="4.10")
+    mdf.append([Signal(v, t, name=c, unit=_unit(c)) for c, v in values.items()], acq_name="fast")
+    slow = t[::8]  # 25 Hz
+    mdf.append(
+        [
+            Signal(values["carbody_ay_front"][::8], slow, name="carbody_ay_front", unit="m/s²"),
+            Signal(values["bogie_ay_front"][::8], slow, name="bogie_ay_25hz", unit="m/s²"),
+        ],
+        acq_name="slow",
+    )
+    mdf.save(path, overwrite=True)
+
+
+def _write_csv(path: Path, t: np.ndarray, values: dict[str, np.ndarray]) -> None:
+    headers = {c: (f"{c} [{_unit(c)}]" if _unit(c) else c) for c in values}
+    frame = pd.DataFrame({headers[c]: v for c, v in values.items()})
+    frame.insert(0, "time_s", t)
+    frame.to_csv(path, index=False, float_format="%.17g")
+
+
+def _recording_case(tmp: Path, recording: str, carbody: str, bogie: str = "bogie_ay_front") -> Path:
+    folder = tmp / f"case-{Path(recording).stem}-{carbody.replace(':', '_')}-{bogie}"
+    shutil.copytree(DEMO, folder, ignore=shutil.ignore_patterns("runs", ".railval", "measured"))
+    text = (folder / "case.toml").read_text()
+    text = text.replace('path = "../../fmus/', f'path = "{ROOT}/fmus/')
+    text = text.replace(
+        'measured_column = "carbody_ay_front"', f'measured_column = "{carbody}"'
+    ).replace('measured_column = "bogie_ay_front"', f'measured_column = "{bogie}"')
+    text = text.replace(
+        "[wheelsets]",
+        f'[recordings.run7]\npath = "recordings/{recording}"\nposition_channel = "odometer"\n\n'
+        "[wheelsets]",
+    )
+    (folder / "case.toml").write_text(text)
+    sections = pd.read_csv(folder / "sections.csv", dtype={"id": str})
+    sections["recording"] = "run7"
+    sections.to_csv(folder / "sections.csv", index=False)
+    (folder / "recordings").mkdir()
+    return folder
+
+
+@pytest.fixture(scope="module")
+def demo_runs():  # type: ignore[no-untyped-def]
+    """The demo case and each section's simulated run (simulated once)."""
+    from railval.fmu import Fmu
+    from railval.simulation import prepare_fmu, simulate_section
+
+    case = load_case(DEMO)
+    with Fmu(prepare_fmu(case), **case.fmu_options()) as fmu:
+        runs = {s.id: simulate_section(case, s, fmu) for s in case.sections}
+    return case, runs
+
+
+def test_mdf4_and_csv_recordings_cut_by_position_give_the_per_section_values(
+    tmp_path: Path,
+    demo_runs,  # type: ignore[no-untyped-def]
+) -> None:
+    demo, runs = demo_runs
+    t, values = _whole_run(demo)
+    for recording, write in (("run7.mf4", _write_mdf), ("run7.csv", _write_csv)):
+        carbody = "fast:carbody_ay_front" if recording.endswith("mf4") else "carbody_ay_front"
+        folder = _recording_case(tmp_path, recording, carbody)
+        write(folder / "recordings" / recording, t, values)
+        case = load_case(folder)
+        checked = check_case(case)
+        assert checked.problems == [], checked.problems
+        # the kN of the file converted to the N case.toml reads the column in, and said
+        assert any(
+            "channel SumY_ws1: the file declares kN, case.toml says N" in w and "x 1000" in w
+            for w in checked.warnings
+        ), checked.warnings
+        worst = 0.0
+        for section, own in zip(case.sections, demo.sections, strict=True):
+            cut = read_measured_data(case, section)
+            assert cut.problems == () and "recordings/" + recording in cut.label
+            assert cut.rates_hz["SumY_ws1"] == pytest.approx(RATE)
+            mine, _ = section_values(case, section, runs[section.id], cut.frame)
+            theirs, _ = section_values(demo, own, runs[section.id], _own(demo, own))
+            for a, b in zip(mine, theirs, strict=True):
+                q = demo.profile.quantities[str(a["quantity"])]
+                limit = min(q.limit_mean.value, q.limit_std.value)
+                assert (a["signal"], a["simulated"]) == (b["signal"], b["simulated"])
+                change = abs(float(a["measured"]) - float(b["measured"])) / limit
+                assert change <= 1e-9, (recording, section.id, a["signal"], change)
+                worst = max(worst, change)
+        assert np.isfinite(worst)
+
+
+def _own(case, section) -> pd.DataFrame:  # type: ignore[no-untyped-def]
+    return pd.read_parquet(case.measured_file(section)).set_index("time_s")
+
+
+def test_slow_channel_and_duplicate_name_are_refused_by_name(
+    tmp_path: Path,
+    demo_runs,  # type: ignore[no-untyped-def]
+) -> None:
+    demo, _ = demo_runs
+    t, values = _whole_run(demo)
+    folder = _recording_case(tmp_path, "run7.mf4", "carbody_ay_front", "bogie_ay_25hz")
+    _write_mdf(folder / "recordings" / "run7.mf4", t, values)
+    problems = "\n".join(check_case(load_case(folder)).problems)
+    # the duplicate: in both groups, never picked or renamed
+    assert "channel carbody_ay_front appears in 2 groups" in problems
+    assert "'0:carbody_ay_front', '1:carbody_ay_front'" in problems
+    # addressed, the 25 Hz channel is refused on its own rate
+    folder = _recording_case(tmp_path, "run7.mf4", "0:carbody_ay_front", "bogie_ay_25hz")
+    _write_mdf(folder / "recordings" / "run7.mf4", t, values)
+    problems = "\n".join(check_case(load_case(folder)).problems)
+    assert "channel bogie_ay_25hz: sampled at 25 Hz, too coarse for the" in problems
+    assert "different time axes" in problems  # and it is not silently resampled
+
+
+def test_channels_lists_groups_units_and_native_rates(tmp_path: Path, demo_runs) -> None:  # type: ignore[no-untyped-def]
+    from typer.testing import CliRunner
+
+    from railval.cli import app
+
+    demo, _ = demo_runs
+    t, values = _whole_run(demo)
+    path = tmp_path / "run7.mf4"
+    _write_mdf(path, t, values)
+    infos = {(i.group, i.name): i for i in list_channels(path)}
+    assert infos[("0", "SumY_ws1")].unit == "kN"
+    assert infos[("1", "bogie_ay_25hz")].rate_hz == pytest.approx(25.0)
+    assert infos[("0", "odometer")].samples == t.size
+    assert infos[("0", "odometer")].t_last_s == pytest.approx(t[-1])
+    result = CliRunner().invoke(app, ["channels", str(path)], env={"COLUMNS": "150"})
+    assert result.exit_code == 0, result.output
+    assert "carbody_ay_front *" in result.output and "address it as group:channel" in result.output
+    assert "bogie_ay_25hz" in result.output and "25" in result.output
+    as_json = CliRunner().invoke(app, ["channels", str(path), "--json"])
+    assert '"rate_hz": 25' in as_json.output.replace("25.0", "25")
