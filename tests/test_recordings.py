@@ -192,3 +192,121 @@ def test_channels_lists_groups_units_and_native_rates(tmp_path: Path, demo_runs)
     assert "bogie_ay_25hz" in result.output and "25" in result.output
     as_json = CliRunner().invoke(app, ["channels", str(path), "--json"])
     assert '"rate_hz": 25' in as_json.output.replace("25.0", "25")
+
+
+def _one_section_case(tmp: Path, name: str) -> Path:
+    """A copy of the demo whose first section's measured file is to be replaced."""
+    folder = tmp / name
+    shutil.copytree(DEMO, folder, ignore=shutil.ignore_patterns("runs", ".railval"))
+    text = (
+        (folder / "case.toml").read_text().replace('path = "../../fmus/', f'path = "{ROOT}/fmus/')
+    )
+    (folder / "case.toml").write_text(text)
+    return folder
+
+
+def test_tdms_section_file_gives_the_same_samples(tmp_path: Path) -> None:
+    from nptdms import ChannelObject, GroupObject, TdmsWriter
+
+    folder = _one_section_case(tmp_path, "tdms")
+    parquet = folder / "measured" / "Z1S01.parquet"
+    frame = pd.read_parquet(parquet)
+    t = frame["time_s"].to_numpy()
+    step = 1.0 / RATE
+    channels = [
+        ChannelObject(
+            "daq",
+            c,
+            frame[c].to_numpy() / (1000.0 if c in KN else 1.0),
+            properties={"wf_increment": step, "wf_start_offset": 500.0, "unit_string": _unit(c)},
+        )
+        for c in frame.columns.drop("time_s")
+    ]
+    with TdmsWriter(folder / "measured" / "Z1S01.tdms") as writer:
+        writer.write_segment([GroupObject("daq"), *channels])
+    parquet.unlink()
+    sections = pd.read_csv(folder / "sections.csv", dtype={"id": str})
+    sections["measured_t0_s"] = np.where(sections["id"] == "Z1S01", 500.0 - t[0], np.nan)
+    sections.to_csv(folder / "sections.csv", index=False)
+    case = load_case(folder)
+    assert check_case(case).problems == []
+    data = read_measured_data(case, case.sections[0])
+    assert data.label == "measured/Z1S01.tdms"
+    np.testing.assert_allclose(data.frame.index.to_numpy(), t, atol=1e-9)
+    for c in frame.columns.drop("time_s"):
+        np.testing.assert_allclose(data.frame[c].to_numpy(), frame[c].to_numpy(), rtol=1e-12)
+
+
+def test_units_the_file_declares_are_converted_warned_or_refused(tmp_path: Path) -> None:
+    from asammdf import MDF, Signal
+
+    folder = _one_section_case(tmp_path, "units")
+    parquet = folder / "measured" / "Z1S01.parquet"
+    frame = pd.read_parquet(parquet)
+    t = frame["time_s"].to_numpy() + 100.0
+    units = {"SumY_ws1": "V", "carbody_ay_front": "", "Q_ws1_outer": "daN"}
+
+    def write(units: dict[str, str]) -> None:
+        mdf = MDF(version="4.10")
+        mdf.append(
+            [
+                Signal(
+                    frame[c].to_numpy(),
+                    t,
+                    name=c,
+                    unit=units.get(c, _unit(c) if c not in KN else "N"),
+                )
+                for c in frame.columns.drop("time_s")
+            ]
+        )
+        mdf.save(folder / "measured" / "Z1S01.mf4", overwrite=True)
+
+    write(units)
+    parquet.unlink()
+    checked = check_case(load_case(folder))
+    problems = "\n".join(checked.problems)
+    assert "channel SumY_ws1: the file declares 'V': cannot convert" not in problems
+    assert "channel SumY_ws1: the file's unit 'V' is not one railval converts" in problems
+    assert "channel Q_ws1_outer: the file's unit 'daN' is not one railval converts" in problems
+    write({"SumY_ws1": "m/s2"})
+    checked = check_case(load_case(folder))
+    assert any(
+        "channel SumY_ws1: the file declares 'm/s2': cannot convert m/s2 (acceleration) to N" in p
+        for p in checked.problems
+    ), checked.problems
+    write({"carbody_ay_front": ""})
+    checked = check_case(load_case(folder))
+    assert checked.problems == []
+    assert any(
+        "channel carbody_ay_front has no unit in the file; read in m/s2 as case.toml says" in w
+        for w in checked.warnings
+    )
+
+
+def test_resampling_only_when_asked_and_then_recorded(tmp_path: Path) -> None:
+    folder = _one_section_case(tmp_path, "resample")
+    parquet = folder / "measured" / "Z1S01.parquet"
+    frame = pd.read_parquet(parquet)
+    jittered = frame.copy()
+    step = 1.0 / RATE
+    jittered["time_s"] += np.random.default_rng(3).uniform(-0.1, 0.1, len(frame)) * step
+    jittered.to_parquet(parquet, index=False)
+    checked = check_case(load_case(folder))
+    assert any("time_s is not uniformly sampled" in p for p in checked.problems)
+    text = (folder / "case.toml").read_text()
+    (folder / "case.toml").write_text(
+        text.replace("[simulation]", "[measured]\nresample_hz = 200.0\n\n[simulation]")
+    )
+    case = load_case(folder)
+    checked = check_case(case)
+    assert checked.problems == [], checked.problems
+    assert any("resampled by linear interpolation onto 200 Hz" in w for w in checked.warnings)
+    data = read_measured_data(case, case.sections[0])
+    grid = data.frame.index.to_numpy()
+    # a uniform grid through the section start, both ends kept
+    np.testing.assert_allclose(np.diff(grid), step, rtol=1e-9)
+    assert np.min(np.abs(grid)) < 1e-9
+    assert grid[-1] >= jittered["time_s"].iloc[-1] - step
+    # linear interpolation of the jittered samples: the right values
+    want = np.interp(grid, jittered["time_s"], jittered["SumY_ws1"])
+    np.testing.assert_allclose(data.frame["SumY_ws1"].to_numpy(), want, rtol=1e-12)

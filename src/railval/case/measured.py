@@ -384,42 +384,52 @@ def _own_file_span(
 def _time_axes(
     channels: Mapping[str, Channel], where: str, *, resample: bool
 ) -> tuple[dict[str, float], list[str]]:
-    """Each channel's own rate, and the problems of the time axes: not increasing, a gap,
-    non-uniform beyond :data:`JITTER_TOLERANCE`, or several axes (unless resampled)."""
+    """Each channel's own rate, and the problems of the time axes (each axis once): not
+    increasing, a gap, non-uniform beyond :data:`JITTER_TOLERANCE`, or several axes
+    (unless resampled)."""
+    axes: list[tuple[Channel, list[str]]] = []
+    for column, channel in channels.items():
+        for first, members in axes:
+            t = first.time
+            if t is channel.time or (
+                t.shape == channel.time.shape and np.array_equal(t, channel.time)
+            ):
+                members.append(column)
+                break
+        else:
+            axes.append((channel, [column]))
     rates: dict[str, float] = {}
     problems: list[str] = []
-    axes: list[tuple[np.ndarray, list[str]]] = []
-    for column, channel in channels.items():
-        t = channel.time
-        label = f"time axis of channel {channel.address}" if channel.group else "time_s"
+    for first, members in axes:
+        t = first.time
+        label = (
+            f"time axis of group {first.group} ({', '.join(members)})" if first.group else "time_s"
+        )
         if t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
             problems.append(f"{where}: {label} is not strictly increasing")
             continue
         rate, jitter = time_axis_stats(t)
-        rates[column] = rate
+        rates.update(dict.fromkeys(members, rate))
+        if resample:
+            continue
         dt = np.diff(t)
-        if not resample:
-            if dt.max() > 1.5 / rate:
-                k = int(np.argmax(dt))
-                problems.append(f"{where}: gap of {dt[k]:g} s in {label} at {t[k]:g} s")
-            elif jitter > JITTER_TOLERANCE:
-                k = int(np.argmax(np.abs(dt - 1 / rate)))
-                problems.append(
-                    f"{where}: {label} is not uniformly sampled: a step of {dt[k]:g} s at "
-                    f"{t[k]:g} s against the median {1 / rate:g} s ({jitter:.1%} off; "
-                    f"railval accepts {JITTER_TOLERANCE:.0%}): set [measured] resample_hz to "
-                    "resample explicitly"
-                )
-        for axis, members in axes:
-            if axis is t or (axis.shape == t.shape and np.array_equal(axis, t)):
-                members.append(column)
-                break
-        else:
-            axes.append((t, [column]))
+        if dt.max() > 1.5 / rate:
+            k = int(np.argmax(dt))
+            problems.append(f"{where}: gap of {dt[k]:g} s in {label} at {t[k]:g} s")
+        elif jitter > JITTER_TOLERANCE:
+            k = int(np.argmax(np.abs(dt - 1 / rate)))
+            problems.append(
+                f"{where}: {label} is not uniformly sampled: a step of {dt[k]:g} s at "
+                f"{t[k]:g} s against the median {1 / rate:g} s ({jitter:.1%} off; "
+                f"railval accepts {JITTER_TOLERANCE:.0%}): set [measured] resample_hz to "
+                "resample explicitly"
+            )
     if len(axes) > 1 and not resample:
         listing = "; ".join(
-            f"{', '.join(m)} at {time_axis_stats(a)[0]:g} Hz ({a[0]:g} .. {a[-1]:g} s)"
-            for a, m in axes
+            f"{', '.join(m)} at {time_axis_stats(c.time)[0]:g} Hz "
+            f"({c.time[0]:g} .. {c.time[-1]:g} s)"
+            for c, m in axes
+            if c.time.size
         )
         problems.append(
             f"{where}: the channels are on {len(axes)} different time axes ({listing}): "

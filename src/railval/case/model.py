@@ -237,7 +237,7 @@ def data_file(folder: Path, stem: str, root: Path | None = None) -> Path:
     symbolic links are resolved (``folder`` itself a link included)."""
     for suffix in DATA_SUFFIXES:
         path = folder / f"{stem}{suffix}"
-        if path.is_file():
+        if path.exists() or path.is_symlink():
             break
     else:
         path = folder / f"{stem}.csv"

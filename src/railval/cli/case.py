@@ -55,6 +55,12 @@ def check(folder: Path = typer.Argument(..., help="Case folder.")) -> None:
 
         design = design_findings(design_table(case), case.profile)
     _compliance(checked.warnings)
+    if case.profile.relaxed:
+        console.print(
+            f"[yellow]profile[/]: {escape(case.profile.relaxed_text())} "
+            "(design.relax_seed_design_rules = true; every verdict says so)",
+            highlight=False,
+        )
     for finding in design:
         label = "[red]incomplete:[/]" if finding.severity == "error" else "[yellow]warning:[/]"
         console.print(f"{label} {escape(finding.message)}", highlight=False)
