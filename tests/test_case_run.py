@@ -340,7 +340,7 @@ def test_worker_fmu_failure_is_reported_not_a_traceback(cases: dict[str, Path]) 
         # a physically impossible vehicle: the FMU refuses to initialise in every worker
         text = text.replace(
             "start_values = { mu_tread = 0.45",
-            "start_values = { carbody_mass = -1.0, mu_tread = 0.45",
+            "start_values = { wheel_radius = -1.0, mu_tread = 0.45",
         )
         (folder / "case.toml").write_text(text)
         result = runner.invoke(app, ["run", str(folder), "--workers", "2"])

@@ -105,6 +105,19 @@ def _break(folder: Path, how: str, outside: Path) -> None:
     elif how == "runs/ a link":
         (outside / "runs").mkdir()
         (folder / "runs").symlink_to(outside / "runs", target_is_directory=True)
+    elif how == "start value text":
+        _edit(toml, "start_values = { mu_tread = 0.45", 'start_values = { mu_tread = "abc"')
+    elif how == "start value true":
+        _edit(toml, "start_values = { mu_tread = 0.45", "start_values = { mu_tread = true")
+    elif how == "start value negative":
+        _edit(toml, "start_values = { mu_tread = 0.45", "start_values = { mu_tread = -0.45")
+    elif how == "start column text":
+
+        def text(t: pd.DataFrame) -> None:
+            t["start:mu_tread"] = ""
+            t.loc[1, "start:mu_tread"] = "abc"
+
+        _sections(folder, text)
     else:
         raise AssertionError(how)
 
@@ -145,6 +158,11 @@ CASES = [
     ("FIFO", "this is a FIFO (named pipe), not a regular file"),
     ("track/ a link outside", "leads outside"),
     ("runs/ a link", "runs: a symbolic link"),
+    # were exit 3 (the FMU refused them after the case check passed), or accepted
+    ("start value text", "fmu.start_values.mu_tread: 'abc' for a Real parameter"),
+    ("start value true", "fmu.start_values.mu_tread: true for a Real parameter"),
+    ("start column text", "section Z1S02: start:mu_tread: 'abc' for a Real parameter"),
+    ("start value negative", "mu_tread: -0.45 is outside the range the FMU declares (0 .. inf)"),
 ]
 
 

@@ -181,9 +181,18 @@ def test_fifteen_versus_three_sections_is_incomplete_by_default(tmp_path: Path) 
     assert result.verdict == "incomplete"
     relaxed = tmp_path / "relaxed.toml"
     relaxed.write_text('[design]\nequal_sections_per_zone = { value = "warning" }\n')
+    with pytest.raises(InputError, match="below the seeds' Method 2 design"):
+        load_profile(relaxed)  # the seeds' rule is not switched off silently
+    relaxed.write_text(
+        "[design]\nrelax_seed_design_rules = true\n"
+        'equal_sections_per_zone = { value = "warning" }\n'
+    )
     lenient = score(table, load_profile(relaxed))
     assert not lenient.errors and lenient.verdict == "validated"
     assert any("reported only" in m for m in messages(lenient, "unequal_zones"))
+    assert lenient.verdict_text == (
+        "validated (seed design rules relaxed: equal_sections_per_zone = 'warning')"
+    )
 
 
 def test_quasi_static_quantities_take_zone_one_values() -> None:

@@ -138,7 +138,7 @@ def test_limits_with_user_profile_and_sources(tmp_path: Path) -> None:
 def test_limits_with_missing_profile_exits_2(tmp_path: Path) -> None:
     result = runner.invoke(app, ["limits", "--profile", str(tmp_path / "none.toml")])
     assert result.exit_code == 2
-    assert "profile file not found" in result.output
+    assert "none.toml: profile not found" in result.output
 
 
 def test_every_profile_source_names_a_document_of_docs_sources() -> None:

@@ -310,3 +310,31 @@ def test_resampling_only_when_asked_and_then_recorded(tmp_path: Path) -> None:
     # linear interpolation of the jittered samples: the right values
     want = np.interp(grid, jittered["time_s"], jittered["SumY_ws1"])
     np.testing.assert_allclose(data.frame["SumY_ws1"].to_numpy(), want, rtol=1e-12)
+
+
+def test_synthetic_case_written_as_one_recording_gives_the_section_files_values(
+    tmp_path: Path,
+    nominal_run,  # type: ignore[no-untyped-def]
+) -> None:
+    """`measured_as = "recording"` in a recipe: the same virtual test written as one
+    whole-run recording (odometer, units in the headers) instead of a file per section,
+    cut back by position, gives the values of the per-section case."""
+    from case_helpers import RECIPE
+    from railval.pipeline import run_case
+    from railval.record import RunSettings
+    from railval.simulation import prepare_fmu
+    from railval.synth import synthesize_case
+
+    recipe = tmp_path / "rec.toml"
+    text = RECIPE.format(name="nominal", fmu=ROOT / "fmus" / "RailCoach" / "fmi2", truth="")
+    recipe.write_text(
+        text.replace('irregularity = "low"', 'irregularity = "low"\nmeasured_as = "recording"')
+    )
+    case = synthesize_case(recipe, tmp_path / "rec")
+    assert not (case.root / "measured").exists()
+    assert {s.recording for s in case.sections} == {"run"}
+    assert "odometer [m]" in pd.read_parquet(case.root / "recordings" / "run.parquet").columns
+    checked = check_case(case)
+    assert checked.problems == [], checked.problems
+    values = run_case(case, prepare_fmu(case), RunSettings(workers=2)).characteristic
+    pd.testing.assert_frame_equal(values, nominal_run.values, rtol=1e-9)

@@ -244,6 +244,17 @@ def c_header(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+# parameters that cannot be negative: declared min="0", so that a tool (railval's case
+# check) refuses a negative mass, stiffness or friction before it reaches the solver
+NON_NEGATIVE_UNITS = {"kg", "kg.m2", "N/m", "N.s/m", "Pa", "m2", "N"}
+
+
+def _min_attr(row: dict) -> str:
+    if row["unit"] in NON_NEGATIVE_UNITS or row["name"].startswith("mu_"):
+        return ' min="0"'
+    return ""
+
+
 def _exposed(row: dict, key: str) -> bool:
     if row["causality"] == "parameter":
         return row[key] is not None
@@ -263,7 +274,7 @@ def _fmi2(vehicle: str, rows: list[dict]) -> str:
         attrs = f'name="{r["name"]}" valueReference="{r["vr"]}"'
         desc = f' description="{r["description"]}"' if r["description"] else ""
         if r["causality"] == "parameter":
-            body = f'<Real unit="{r["unit"]}" start="{r[key]!r}"/>'
+            body = f'<Real unit="{r["unit"]}"{_min_attr(r)} start="{r[key]!r}"/>'
             sv.append(f'    <ScalarVariable {attrs} causality="parameter" variability="fixed" '
                       f'initial="exact"{desc}>{body}</ScalarVariable>')
         elif r["causality"] == "input":
@@ -332,7 +343,7 @@ def _fmi3(vehicle: str, rows: list[dict]) -> str:
             mv.append(f'    <Float64 {attrs} causality="independent" variability="continuous"{unit}{desc}/>')
         elif c == "parameter":
             mv.append(f'    <Float64 {attrs} causality="parameter" variability="fixed" initial="exact"'
-                      f'{unit} start="{r[key]!r}"{desc}/>')
+                      f'{unit}{_min_attr(r)} start="{r[key]!r}"{desc}/>')
         elif c == "input":
             mv.append(f'    <Float64 {attrs} causality="input" variability="continuous"{unit} start="0"{desc}/>')
         elif c == "output":

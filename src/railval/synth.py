@@ -112,6 +112,7 @@ RECIPE_SCHEMA: dict[str, dict[str, Key]] = {
         "lead_out_m": Key(float, 0.0, minimum=0.0),
         "output_rate_hz": Key(float, positive=True),
         "irregularity": Key(str, "low", choices=tuple(LEVELS)),
+        "measured_as": Key(str, "sections", choices=("sections", "recording")),
     },
     "sensor": {
         "noise_fraction": Key(float, 0.0, minimum=0.0),
@@ -243,6 +244,16 @@ def _case_toml(recipe: dict[str, Any], fmu_rel: str, recipe_text: str) -> str:
         f"lead_out_m = {float(r['lead_out_m'])!r}",
         f"output_rate_hz = {float(r['output_rate_hz'])!r}",
         "",
+        *(
+            [
+                "[recordings.run]  # every section is cut from this whole-run recording",
+                f'path = "{RECORDING}"',
+                'position_channel = "odometer"',
+                "",
+            ]
+            if r.get("measured_as") == "recording"
+            else []
+        ),
         "[wheelsets]",
         *(f"{ws} = {x!r}" for ws, x in WHEELSETS[r["vehicle"]].items()),
         "",
@@ -300,7 +311,12 @@ def synthesize_case(
         (partial / "measured").mkdir()
         rng = np.random.default_rng(int(r["seed"]))
         rows = _sections(recipe, rng)
-        pd.DataFrame(rows).to_csv(partial / "sections.csv", index=False)
+        as_recording = r.get("measured_as") == "recording"
+        table = pd.DataFrame(rows)
+        if as_recording:
+            table["recording"] = "run"
+            (partial / "recordings").mkdir()
+        table.to_csv(partial / "sections.csv", index=False)
         lead_in = float(r["lead_in_m"])
         margin = max(WHEELSETS[r["vehicle"]].values()) + 5.0
         for row in rows:
@@ -311,12 +327,56 @@ def synthesize_case(
         (partial / "case.toml").write_text(_case_toml(recipe, fmu_rel, recipe_text))
         case = load_case(partial)
         case = dataclasses.replace(case, fmu_path=fmu_source)
-        _measure(case, recipe, rng, progress)
+        frames = _measure(case, recipe, rng, progress)
+        if as_recording:
+            _write_recording(case, frames, partial / RECORDING)
+            (partial / "measured").rmdir()
+        else:
+            for section in case.sections:
+                frames[section.id].reset_index().to_parquet(
+                    partial / "measured" / f"{section.id}.parquet", index=False
+                )
     return load_case(out)
 
 
-def _measure(case: Case, recipe: dict[str, Any], rng: np.random.Generator, progress: Any) -> None:
-    """Run the truth configuration and write the noisy, band-limited 'measurements'."""
+RECORDING = "recordings/run.parquet"
+GAP_S = 1.0  # between two sections of a synthetic recording: missing samples [s]
+
+
+def _write_recording(case: Case, frames: dict[str, pd.DataFrame], path: Path) -> None:
+    """The sections' measured frames as one recording on one clock, in the order of their
+    positions: each from its filter margin to the end of its lead-out, ``GAP_S`` of
+    missing samples between two (a recorder's drop-out, where the processing's margins
+    end) while the odometer runs on; headers ``name [unit]``."""
+    rate = case.output_rate_hz
+    n_gap = max(round(GAP_S * rate), 1)
+    times, position, last, clock = [], [], 0.0, 0.0
+    columns: dict[str, list[np.ndarray]] = {}
+    for section in sorted(case.sections, key=lambda s: s.start_m):
+        frame = frames[section.id]
+        t = frame.index.to_numpy(dtype=float)
+        gap = clock + np.arange(n_gap) / rate
+        offset = clock + n_gap / rate - t[0]
+        first = section.start_m + section.speed * t[0]
+        times += [gap, offset + t]
+        position += [np.linspace(last, first, n_gap + 1)[:-1], section.start_m + section.speed * t]
+        for c in frame.columns:
+            columns.setdefault(c, []).extend([np.full(n_gap, np.nan), frame[c].to_numpy()])
+        clock, last = offset + t[-1] + 1.0 / rate, float(position[-1][-1])
+    units = {spec.measured_column: spec.measured_unit for spec in case.signals.values()}
+    data = {"time_s": np.concatenate(times), "odometer [m]": np.concatenate(position)}
+    for c, parts in columns.items():
+        unit = units.get(c, "")
+        data[f"{c} [{unit}]" if unit not in ("", "1", "-") else c] = np.concatenate(parts)
+    pd.DataFrame(data).to_parquet(path, index=False)
+
+
+def _measure(
+    case: Case, recipe: dict[str, Any], rng: np.random.Generator, progress: Any
+) -> dict[str, pd.DataFrame]:
+    """Run the truth configuration: each section's noisy, band-limited 'measurements',
+    indexed by ``time_s`` from the section start."""
+    frames: dict[str, pd.DataFrame] = {}
     from railval.fmu import Fmu
 
     truth = {**case.start_values, **recipe.get("truth", {})}
@@ -362,12 +422,12 @@ def _measure(case: Case, recipe: dict[str, Any], rng: np.random.Generator, progr
                     if sos is not None:
                         noisy = sps.sosfilt(sos, noisy - noisy[0]) + noisy[0]
                 columns[sid] = noisy
-            frame = pd.DataFrame(columns, index=pd.Index(run.time[keep], name="time_s"))
-            frame.reset_index().to_parquet(
-                case.root / "measured" / f"{section.id}.parquet", index=False
+            frames[section.id] = pd.DataFrame(
+                columns, index=pd.Index(run.time[keep], name="time_s")
             )
             if progress:
                 progress(section.id)
+    return frames
 
 
 def _default(fmu: Any, name: str) -> float:

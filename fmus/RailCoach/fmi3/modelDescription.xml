@@ -30,52 +30,52 @@
   <DefaultExperiment startTime="0" stopTime="10" stepSize="0.002"/>
   <ModelVariables>
     <Float64 name="speed" valueReference="0" causality="parameter" variability="fixed" initial="exact" unit="m/s" start="30.0" description="running speed, constant"/>
-    <Float64 name="mu_tread" valueReference="1" causality="parameter" variability="fixed" initial="exact" unit="1" start="0.4" description="wheel-rail friction coefficient on the tread"/>
-    <Float64 name="mu_flange" valueReference="2" causality="parameter" variability="fixed" initial="exact" unit="1" start="0.4" description="friction coefficient in flange contact (lower with flange lubrication)"/>
+    <Float64 name="mu_tread" valueReference="1" causality="parameter" variability="fixed" initial="exact" unit="1" min="0" start="0.4" description="wheel-rail friction coefficient on the tread"/>
+    <Float64 name="mu_flange" valueReference="2" causality="parameter" variability="fixed" initial="exact" unit="1" min="0" start="0.4" description="friction coefficient in flange contact (lower with flange lubrication)"/>
     <Float64 name="wheel_radius" valueReference="3" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.46" description="nominal rolling radius"/>
     <Float64 name="contact_half_distance" valueReference="4" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.75" description="half the lateral distance between the nominal contact points"/>
     <Float64 name="conicity_wear_factor" valueReference="5" causality="parameter" variability="fixed" initial="exact" unit="1" start="1.0" description="discrepancy feature: multiplies the tread's lift and rolling radius variation of the S1002/UIC60 tables (about the equivalent conicity): wheel wear; 1 = nominal"/>
     <Float64 name="flange_clearance" valueReference="6" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.006662" description="lateral travel of a wheel towards its rail from centre to flange contact"/>
     <Float64 name="flange_angle" valueReference="7" causality="parameter" variability="fixed" initial="exact" unit="rad" start="1.2217" description="contact angle of the flange contact (70 degrees)"/>
-    <Float64 name="flange_stiffness" valueReference="8" causality="parameter" variability="fixed" initial="exact" unit="N/m" start="30000000.0" description="lateral stiffness of the flange contact beyond the flange clearance (rail and contact)"/>
-    <Float64 name="flange_damping" valueReference="9" causality="parameter" variability="fixed" initial="exact" unit="N.s/m" start="30000.0" description="lateral damping of the flange contact"/>
+    <Float64 name="flange_stiffness" valueReference="8" causality="parameter" variability="fixed" initial="exact" unit="N/m" min="0" start="30000000.0" description="lateral stiffness of the flange contact beyond the flange clearance (rail and contact)"/>
+    <Float64 name="flange_damping" valueReference="9" causality="parameter" variability="fixed" initial="exact" unit="N.s/m" min="0" start="30000.0" description="lateral damping of the flange contact"/>
     <Float64 name="flange_radius_increase" valueReference="10" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.01245" description="rolling radius at the flange contact point minus the nominal radius"/>
-    <Float64 name="contact_stiffness" valueReference="11" causality="parameter" variability="fixed" initial="exact" unit="N/m" start="150000000.0" description="vertical stiffness per wheel of contact and track in series"/>
-    <Float64 name="contact_damping" valueReference="12" causality="parameter" variability="fixed" initial="exact" unit="N.s/m" start="100000.0" description="vertical damping per wheel of the track"/>
-    <Float64 name="shear_modulus" valueReference="13" causality="parameter" variability="fixed" initial="exact" unit="Pa" start="81000000000.0" description="shear modulus of wheel and rail steel"/>
+    <Float64 name="contact_stiffness" valueReference="11" causality="parameter" variability="fixed" initial="exact" unit="N/m" min="0" start="150000000.0" description="vertical stiffness per wheel of contact and track in series"/>
+    <Float64 name="contact_damping" valueReference="12" causality="parameter" variability="fixed" initial="exact" unit="N.s/m" min="0" start="100000.0" description="vertical damping per wheel of the track"/>
+    <Float64 name="shear_modulus" valueReference="13" causality="parameter" variability="fixed" initial="exact" unit="Pa" min="0" start="81000000000.0" description="shear modulus of wheel and rail steel"/>
     <Float64 name="kalker_c11" valueReference="14" causality="parameter" variability="fixed" initial="exact" unit="1" start="4.12" description="Kalker coefficient C11 (a/b = 1, nu = 0.25)"/>
     <Float64 name="kalker_c22" valueReference="15" causality="parameter" variability="fixed" initial="exact" unit="1" start="3.67" description="Kalker coefficient C22"/>
-    <Float64 name="contact_area_ref" valueReference="16" causality="parameter" variability="fixed" initial="exact" unit="m2" start="3.6e-05" description="product a*b of the contact ellipse semi-axes at the reference load"/>
-    <Float64 name="contact_load_ref" valueReference="17" causality="parameter" variability="fixed" initial="exact" unit="N" start="54500.0" description="reference normal load of contact_area_ref; a*b scales with load^(2/3)"/>
-    <Float64 name="carbody_mass" valueReference="18" causality="parameter" variability="fixed" initial="exact" unit="kg" start="32000.0" description="carbody mass (wagon: empty body)"/>
-    <Float64 name="carbody_ixx" valueReference="19" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" start="56800.0" description="carbody roll inertia"/>
-    <Float64 name="carbody_iyy" valueReference="20" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" start="1970000.0" description="carbody pitch inertia"/>
-    <Float64 name="carbody_izz" valueReference="21" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" start="1970000.0" description="carbody yaw inertia"/>
+    <Float64 name="contact_area_ref" valueReference="16" causality="parameter" variability="fixed" initial="exact" unit="m2" min="0" start="3.6e-05" description="product a*b of the contact ellipse semi-axes at the reference load"/>
+    <Float64 name="contact_load_ref" valueReference="17" causality="parameter" variability="fixed" initial="exact" unit="N" min="0" start="54500.0" description="reference normal load of contact_area_ref; a*b scales with load^(2/3)"/>
+    <Float64 name="carbody_mass" valueReference="18" causality="parameter" variability="fixed" initial="exact" unit="kg" min="0" start="32000.0" description="carbody mass (wagon: empty body)"/>
+    <Float64 name="carbody_ixx" valueReference="19" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" min="0" start="56800.0" description="carbody roll inertia"/>
+    <Float64 name="carbody_iyy" valueReference="20" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" min="0" start="1970000.0" description="carbody pitch inertia"/>
+    <Float64 name="carbody_izz" valueReference="21" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" min="0" start="1970000.0" description="carbody yaw inertia"/>
     <Float64 name="carbody_cog_height" valueReference="22" causality="parameter" variability="fixed" initial="exact" unit="m" start="1.8" description="carbody centre of gravity above rail"/>
-    <Float64 name="bogie_mass" valueReference="29" causality="parameter" variability="fixed" initial="exact" unit="kg" start="2615.0" description="bogie frame mass"/>
-    <Float64 name="bogie_ixx" valueReference="30" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" start="1722.0" description="bogie frame roll inertia"/>
-    <Float64 name="bogie_iyy" valueReference="31" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" start="1476.0" description="bogie frame pitch inertia"/>
-    <Float64 name="bogie_izz" valueReference="32" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" start="3067.0" description="bogie frame yaw inertia"/>
+    <Float64 name="bogie_mass" valueReference="29" causality="parameter" variability="fixed" initial="exact" unit="kg" min="0" start="2615.0" description="bogie frame mass"/>
+    <Float64 name="bogie_ixx" valueReference="30" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" min="0" start="1722.0" description="bogie frame roll inertia"/>
+    <Float64 name="bogie_iyy" valueReference="31" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" min="0" start="1476.0" description="bogie frame pitch inertia"/>
+    <Float64 name="bogie_izz" valueReference="32" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" min="0" start="3067.0" description="bogie frame yaw inertia"/>
     <Float64 name="bogie_cog_height" valueReference="33" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.6" description="bogie frame centre of gravity above rail"/>
-    <Float64 name="wheelset_mass" valueReference="34" causality="parameter" variability="fixed" initial="exact" unit="kg" start="1813.0" description="wheelset mass"/>
-    <Float64 name="wheelset_ixx" valueReference="35" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" start="1120.0" description="wheelset roll inertia"/>
-    <Float64 name="wheelset_izz" valueReference="36" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" start="1120.0" description="wheelset yaw inertia"/>
-    <Float64 name="wheelset_iyy" valueReference="37" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" start="112.0" description="wheelset spin inertia (its spin is free: no traction or braking)"/>
+    <Float64 name="wheelset_mass" valueReference="34" causality="parameter" variability="fixed" initial="exact" unit="kg" min="0" start="1813.0" description="wheelset mass"/>
+    <Float64 name="wheelset_ixx" valueReference="35" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" min="0" start="1120.0" description="wheelset roll inertia"/>
+    <Float64 name="wheelset_izz" valueReference="36" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" min="0" start="1120.0" description="wheelset yaw inertia"/>
+    <Float64 name="wheelset_iyy" valueReference="37" causality="parameter" variability="fixed" initial="exact" unit="kg.m2" min="0" start="112.0" description="wheelset spin inertia (its spin is free: no traction or braking)"/>
     <Float64 name="bogie_pivot_semi_distance" valueReference="38" causality="parameter" variability="fixed" initial="exact" unit="m" start="9.5" description="half the distance between bogie centres"/>
     <Float64 name="wheelbase_semi" valueReference="39" causality="parameter" variability="fixed" initial="exact" unit="m" start="1.28" description="half the bogie wheelbase"/>
     <Float64 name="primary_semi_spacing" valueReference="40" causality="parameter" variability="fixed" initial="exact" unit="m" start="1.0" description="lateral semi-spacing of the primary suspension"/>
     <Float64 name="secondary_semi_spacing" valueReference="41" causality="parameter" variability="fixed" initial="exact" unit="m" start="1.0" description="lateral semi-spacing of the secondary suspension (wagon: side bearers)"/>
     <Float64 name="secondary_height" valueReference="42" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.8275" description="height of the secondary suspension above rail (wagon: centre bowl)"/>
     <Float64 name="floor_height" valueReference="43" causality="parameter" variability="fixed" initial="exact" unit="m" start="1.2" description="height of the carbody accelerometers"/>
-    <Float64 name="primary_kx" valueReference="44" causality="parameter" variability="fixed" initial="exact" unit="N/m" start="31391000.0" description="primary longitudinal stiffness per axlebox"/>
-    <Float64 name="primary_ky" valueReference="45" causality="parameter" variability="fixed" initial="exact" unit="N/m" start="3884000.0" description="primary lateral stiffness per axlebox"/>
-    <Float64 name="primary_kz" valueReference="46" causality="parameter" variability="fixed" initial="exact" unit="N/m" start="1220000.0" description="primary vertical stiffness per axlebox (wagon: outer spring)"/>
-    <Float64 name="primary_cz" valueReference="49" causality="parameter" variability="fixed" initial="exact" unit="N.s/m" start="4000.0" description="primary vertical damping per axlebox"/>
-    <Float64 name="secondary_kx" valueReference="52" causality="parameter" variability="fixed" initial="exact" unit="N/m" start="160000.0" description="secondary longitudinal stiffness per side"/>
-    <Float64 name="secondary_ky" valueReference="53" causality="parameter" variability="fixed" initial="exact" unit="N/m" start="160000.0" description="secondary lateral stiffness per side"/>
-    <Float64 name="secondary_kz" valueReference="54" causality="parameter" variability="fixed" initial="exact" unit="N/m" start="430000.0" description="secondary vertical stiffness per side"/>
-    <Float64 name="secondary_cz" valueReference="55" causality="parameter" variability="fixed" initial="exact" unit="N.s/m" start="20000.0" description="secondary vertical damping per side"/>
-    <Float64 name="secondary_cy" valueReference="56" causality="parameter" variability="fixed" initial="exact" unit="N.s/m" start="32000.0" description="secondary lateral damping per side"/>
+    <Float64 name="primary_kx" valueReference="44" causality="parameter" variability="fixed" initial="exact" unit="N/m" min="0" start="31391000.0" description="primary longitudinal stiffness per axlebox"/>
+    <Float64 name="primary_ky" valueReference="45" causality="parameter" variability="fixed" initial="exact" unit="N/m" min="0" start="3884000.0" description="primary lateral stiffness per axlebox"/>
+    <Float64 name="primary_kz" valueReference="46" causality="parameter" variability="fixed" initial="exact" unit="N/m" min="0" start="1220000.0" description="primary vertical stiffness per axlebox (wagon: outer spring)"/>
+    <Float64 name="primary_cz" valueReference="49" causality="parameter" variability="fixed" initial="exact" unit="N.s/m" min="0" start="4000.0" description="primary vertical damping per axlebox"/>
+    <Float64 name="secondary_kx" valueReference="52" causality="parameter" variability="fixed" initial="exact" unit="N/m" min="0" start="160000.0" description="secondary longitudinal stiffness per side"/>
+    <Float64 name="secondary_ky" valueReference="53" causality="parameter" variability="fixed" initial="exact" unit="N/m" min="0" start="160000.0" description="secondary lateral stiffness per side"/>
+    <Float64 name="secondary_kz" valueReference="54" causality="parameter" variability="fixed" initial="exact" unit="N/m" min="0" start="430000.0" description="secondary vertical stiffness per side"/>
+    <Float64 name="secondary_cz" valueReference="55" causality="parameter" variability="fixed" initial="exact" unit="N.s/m" min="0" start="20000.0" description="secondary vertical damping per side"/>
+    <Float64 name="secondary_cy" valueReference="56" causality="parameter" variability="fixed" initial="exact" unit="N.s/m" min="0" start="32000.0" description="secondary lateral damping per side"/>
     <Float64 name="anti_roll_bar" valueReference="57" causality="parameter" variability="fixed" initial="exact" unit="N.m/rad" start="940000.0" description="coach: anti-roll bar stiffness per bogie"/>
     <Float64 name="bump_stop_clearance" valueReference="58" causality="parameter" variability="fixed" initial="exact" unit="m" start="0.025" description="coach: lateral bump stop free play"/>
     <Float64 name="bump_stop_stiffness" valueReference="59" causality="parameter" variability="fixed" initial="exact" unit="N/m2" start="143750000.0" description="coach: bump stop force = stiffness * (travel beyond free play)^2 (230 kN at 65 mm)"/>

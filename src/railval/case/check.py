@@ -140,6 +140,15 @@ def _check_fmu(case: Case, fmu: FmuDescription) -> list[str]:
                 "case.toml/sections.csv: start value: "
                 + unknown_name_message("FMU parameter", name, settable)
             )
+    for where, values in [("case.toml: fmu.start_values", case.start_values)] + [
+        (f"sections.csv: section {s.id}: start:", s.start_values) for s in case.sections
+    ]:
+        for name, value in values.items():
+            if name in settable:
+                problem = _start_value_problem(variables[name], value)
+                if problem:
+                    sep = "" if where.endswith(":") else "."
+                    problems.append(f"{where}{sep}{name}: {problem}")
     if case.speed_parameter not in settable:
         problems.append(
             "case.toml: fmu.speed_parameter: "
@@ -157,6 +166,38 @@ def _check_fmu(case: Case, fmu: FmuDescription) -> list[str]:
             )
         )
     return problems
+
+
+def _shown(value: Any) -> str:
+    """A start value as case.toml writes it."""
+    return ("true" if value else "false") if isinstance(value, bool) else repr(value)
+
+
+def _start_value_problem(variable: Any, value: Any) -> str | None:
+    """A start value that the FMU's variable cannot take: of another type than the
+    variable's, not finite, or outside its declared min .. max."""
+    kind = variable.type
+    if kind == "String":
+        return None if isinstance(value, str) else f"{_shown(value)} for a String parameter"
+    if kind == "Boolean":
+        return (
+            None
+            if isinstance(value, bool)
+            else f"{_shown(value)} for a Boolean parameter (true/false)"
+        )
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return f"{_shown(value)} for a {kind} parameter (a number is needed)"
+    if not variable.is_real and not float(value).is_integer():
+        return f"{_shown(value)} for an {kind} parameter (a whole number is needed)"
+    if not np.isfinite(value):
+        return f"{value!r} is not a finite number"
+    low, high = variable.minimum, variable.maximum
+    if (low is not None and value < low) or (high is not None and value > high):
+        bounds = (
+            f"{'-inf' if low is None else f'{low:g}'} .. {'inf' if high is None else f'{high:g}'}"
+        )
+        return f"{value:g} is outside the range the FMU declares ({bounds})"
+    return None
 
 
 def _unit_problem(

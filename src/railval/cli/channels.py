@@ -28,7 +28,7 @@ def channels(
     signals of case.toml can name them (measured_column: the name, or group:name where
     several groups hold it). A rate marked '~' has steps more than 1 % apart.
 
-    Example: railval channels recordings/run-07.mf4
+    Example: railval channels cases/coach-demo/measured/Z1S01.parquet
     """
     from railval.case.measured import JITTER_TOLERANCE
     from railval.recordings import list_channels

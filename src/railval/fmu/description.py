@@ -48,6 +48,8 @@ class Variable:
     start: Any
     description: str
     dimensions: tuple[int, ...] = ()
+    minimum: float | None = None  # declared min (own or of its declared type)
+    maximum: float | None = None  # declared max
 
     @property
     def is_numeric(self) -> bool:
@@ -115,6 +117,18 @@ class FmuDescription:
         return [v.name for v in self.variables if causality is None or v.causality == causality]
 
 
+def _bound(variable: Any, which: str) -> float | None:
+    """A variable's declared ``min`` or ``max`` (its own, else its declared type's)."""
+    for source in (variable, getattr(variable, "declaredType", None)):
+        raw = getattr(source, which, None) if source is not None else None
+        if raw not in (None, ""):
+            try:
+                return float(raw)
+            except (TypeError, ValueError):
+                return None
+    return None
+
+
 def _dimensions(variable: Any, md: Any) -> tuple[int, ...]:
     sizes = []
     for dimension in getattr(variable, "dimensions", None) or ():
@@ -154,6 +168,8 @@ def describe(model_description: Any, *, has_sources: bool) -> FmuDescription:
             start=v.start,
             description=v.description or "",
             dimensions=_dimensions(v, md),
+            minimum=_bound(v, "min"),
+            maximum=_bound(v, "max"),
         )
         for v in md.modelVariables
     )
