@@ -338,3 +338,58 @@ def test_synthetic_case_written_as_one_recording_gives_the_section_files_values(
     assert checked.problems == [], checked.problems
     values = run_case(case, prepare_fmu(case), RunSettings(workers=2)).characteristic
     pd.testing.assert_frame_equal(values, nominal_run.values, rtol=1e-9)
+
+
+def _section(**kw):  # type: ignore[no-untyped-def]
+    from railval.case.model import Section
+
+    base = dict(
+        id="S",
+        zone=1,
+        start_m=1000.0,
+        end_m=1250.0,
+        speed=20.0,
+        radius_m=float("inf"),
+        cant_mm=0.0,
+        recording="run",
+    )
+    return Section(**(base | kw))
+
+
+def _odometer(t: np.ndarray, p: np.ndarray):  # type: ignore[no-untyped-def]
+    from railval.recordings import Channel
+
+    return Channel("odometer", "", "m", t, p)
+
+
+@pytest.mark.parametrize("rate", [7.0, 200.0, 1000.0])
+def test_section_start_is_where_the_odometer_passes_it(rate: float) -> None:
+    """p = 500 m + 20 m/s t passes 1000 m at t = 25 s exactly, whatever the rate (the
+    crossing interpolated between samples); running backwards (p falling from 2000 m,
+    the section given from 1250 to 1000 m in the recording's positions) the same."""
+    from railval.case.measured import _section_start
+
+    t = np.arange(0.0, 60.0, 1.0 / rate) + 0.3 / rate  # no sample on the crossing
+    section = _section()
+    t0, problems = _section_start(section, _odometer(t, 500.0 + 20.0 * t), 12.5, "x")
+    assert problems == [] and t0 == pytest.approx(25.0, abs=1e-9)
+    back = _section(recording_start_m=1250.0, recording_end_m=1000.0)
+    t0, problems = _section_start(back, _odometer(t, 1750.0 - 20.0 * t), 12.5, "x")
+    assert problems == [] and t0 == pytest.approx(25.0, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("positions", "message"),
+    [
+        (lambda t: 500.0 + 10.0 * t, "runs from 1000 to 1250 m in 25.000 s (mean 36.0 km/h)"),
+        (lambda t: 990.0 + 0.0 * t, "never passes the section start at 1000 m"),
+        (lambda t: 1000.0 + 300.0 * np.sin(t / 5.0), "passes the section start at 1000 m"),
+    ],
+    ids=["speed", "not reached", "twice"],
+)
+def test_cut_by_position_refuses_what_does_not_fit(positions, message: str) -> None:  # type: ignore[no-untyped-def]
+    from railval.case.measured import _section_start
+
+    t = np.arange(0.0, 120.0, 0.01)
+    t0, problems = _section_start(_section(), _odometer(t, positions(t)), 12.5, "x")
+    assert t0 is None and message in problems[0], problems

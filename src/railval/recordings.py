@@ -20,7 +20,6 @@ explicitly.
 from __future__ import annotations
 
 import csv
-import io
 import math
 import re
 from collections.abc import Iterable, Sequence
@@ -162,10 +161,19 @@ def read_table_file(path: Path, time_column: str = "time_s") -> list[Channel]:
         headers = [str(c) for c in frame.columns]
         first_line = 2  # no lines in Parquet: data row k is reported as "row k"
     else:
-        text = decode_text(path.read_bytes(), path, "CSV file", bom_ok=True)
-        headers = _csv_headers(text, path)
+        with path.open("rb") as handle:
+            head = handle.read(1 << 16)
+        # the encoding and the separator from the file's head; pandas reads the rest
+        first = decode_text(head.split(b"\n", 1)[0], path, "CSV file", bom_ok=True)
+        headers = _csv_headers(first, path)
         try:
-            frame = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+            frame = pd.read_csv(path, encoding="utf-8-sig", low_memory=False)
+        except UnicodeDecodeError as exc:
+            raise InputError(
+                f"CSV file is not UTF-8 text ({exc.reason} at byte {exc.start} of a block): "
+                "save it as UTF-8",
+                path=path,
+            ) from exc
         except (ValueError, pd.errors.ParserError) as exc:
             raise InputError(f"cannot read CSV: {exc}", path=path) from exc
         first_line = 2
@@ -210,7 +218,7 @@ def read_table_file(path: Path, time_column: str = "time_s") -> list[Channel]:
 
 
 def _csv_headers(text: str, path: Path) -> list[str]:
-    first = text.split("\n", 1)[0].rstrip("\r")
+    first = text.split("\n", 1)[0].rstrip("\r").lstrip("\ufeff")
     if not first.strip():
         raise InputError("the first line (the column names) is empty", path=path)
     headers = next(csv.reader([first]))
@@ -228,11 +236,15 @@ def _csv_headers(text: str, path: Path) -> list[str]:
 def _numeric(column: pd.Series, path: Path, name: str, first_line: int, csv_: bool) -> np.ndarray:
     """A column as float64; an empty cell, ``nan`` or ``inf`` stays a (non-finite) value
     for the checks to report, any other text is an error naming its line."""
-    if pd.api.types.is_numeric_dtype(column) or pd.api.types.is_bool_dtype(column):
+    if pd.api.types.is_bool_dtype(column):
+        raise InputError(f"column {name}: true/false values, not numbers", path=path)
+    if pd.api.types.is_numeric_dtype(column):
         return column.to_numpy(dtype=float)
+    missing = column.isna().to_numpy()
     text = column.astype(str).str.strip()
-    values = pd.to_numeric(text.where(text != "", "nan"), errors="coerce")
-    bad = np.flatnonzero(values.isna().to_numpy() & ~text.str.lower().isin(["", "nan", "na"]))
+    values = pd.to_numeric(text.where(~missing & (text != ""), "nan"), errors="coerce")
+    blank = missing | text.str.lower().isin(["", "nan", "na", "-nan", "+nan"]).to_numpy()
+    bad = np.flatnonzero(values.isna().to_numpy() & ~blank)
     if bad.size:
         i = int(bad[0])
         where = f"line {i + first_line}" if csv_ else f"row {i + 1}"

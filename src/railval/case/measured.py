@@ -140,6 +140,7 @@ def read_measured_data(case: Case, section: Section) -> MeasuredData:
             )
             if problem:
                 return _refused(label, [problem], notes)
+            notes += [note] if note else []
         t0, cut_problems = _section_start(section, position, duration, where)
         if t0 is None:
             return _refused(label, cut_problems, notes)
@@ -148,6 +149,16 @@ def read_measured_data(case: Case, section: Section) -> MeasuredData:
         converted = {
             c: _cut(ch, t0 - margin, t0 + duration + margin) for c, ch in converted.items()
         }
+        empty = [c for c, ch in converted.items() if ch.time.size < 2]
+        if empty:
+            return _refused(
+                label,
+                [
+                    f"{where}: no samples of {', '.join(empty)} at the section (t = "
+                    f"{t0:g} .. {t0 + duration:g} s in the recording)"
+                ],
+                notes,
+            )
     else:
         t0 = _own_file_start(section, kind, converted)
         problems += _own_file_span(case, section, converted, t0, margin, where)
@@ -286,9 +297,6 @@ def _section_start(
     end = section.recording_end_m if section.recording_end_m is not None else section.end_m
     t, p = position.time, position.values
     where = f"{where}, position channel {position.address}"
-    if not np.all(np.isfinite(p)):
-        bad = int(np.flatnonzero(~np.isfinite(p))[0])
-        return None, [f"{where}: not finite at t = {t[bad]:g} s"]
     t0, problem = _crossing(t, p, start, np.sign(end - start), where, "start")
     if t0 is None:
         return None, [problem]
@@ -318,7 +326,7 @@ def _crossing(
     if hits.size == 0:
         return None, (
             f"{where}: never passes the section {which} at {target:g} m (it covers "
-            f"{np.min(p):g} .. {np.max(p):g} m)"
+            f"{np.nanmin(p):g} .. {np.nanmax(p):g} m)"
         )
     if hits.size > 1:
         times = ", ".join(f"{t[i]:g}" for i in hits[:4])
