@@ -98,6 +98,7 @@ def check_case(case: Case, fmu: FmuDescription | None = None) -> CaseCheck:
         _check_measured(case, section, result)
     if fmu is not None:
         result.problems.extend(_check_fmu(case, fmu))
+    result.warnings = list(dict.fromkeys(result.warnings))
     return result
 
 

@@ -116,9 +116,11 @@ def read_measured_data(case: Case, section: Section) -> MeasuredData:
         return _refused(label, [f"{where}: {exc.message}"])
     problems += [f"{where}: {m}" for m in missing]
     converted: dict[str, Channel] = {}
+    # a recording's units are the file's: said once for the file, not for each section
+    unit_where = label if recording is not None else where
     for column, unit in columns.items():
         if column in channels:
-            channel, note, problem = _in_unit(channels[column], unit, column, where)
+            channel, note, problem = _in_unit(channels[column], unit, column, unit_where)
             converted[column] = channel
             notes += [note] if note else []
             problems += [problem] if problem else []
@@ -135,7 +137,7 @@ def read_measured_data(case: Case, section: Section) -> MeasuredData:
                 channels[recording.position_channel],
                 recording.position_unit,
                 recording.position_channel,
-                where,
+                unit_where,
                 to="m",
             )
             if problem:
@@ -184,7 +186,7 @@ def read_measured_data(case: Case, section: Section) -> MeasuredData:
     coverage = _coverage(frame.index.to_numpy(), duration, section, where)
     if coverage:
         return _refused(label, coverage, notes)
-    return MeasuredData(frame, label, rates, (), tuple(notes), case.resample_hz)
+    return MeasuredData(frame, label, rates, (), _noted(notes), case.resample_hz)
 
 
 def _refused(
@@ -194,8 +196,15 @@ def _refused(
     rates: Mapping[str, float] | None = None,
 ) -> MeasuredData:
     return MeasuredData(
-        pd.DataFrame(), label, dict(rates or {}), tuple(problems), tuple(notes or ())
+        pd.DataFrame(), label, dict(rates or {}), tuple(problems), _noted(notes or [])
     )
+
+
+NOTE = "measured data: "  # the prefix of MeasuredData.notes (the CLI shows them so)
+
+
+def _noted(notes: list[str]) -> tuple[str, ...]:
+    return tuple(NOTE + n for n in dict.fromkeys(notes))
 
 
 def _relative(path: Path, root: Path) -> str:

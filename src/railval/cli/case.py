@@ -36,8 +36,15 @@ def _load_and_check(folder: Path):  # type: ignore[no-untyped-def]
 
 
 def _compliance(messages: list[str]) -> None:
+    from railval.case.measured import NOTE
+
     for message in messages:
-        console.print(f"[yellow]standard compliance[/]: {escape(message)}", highlight=False)
+        if message.startswith(NOTE):  # how the measured data were read (units, resampling)
+            console.print(
+                f"[yellow]measured data[/]: {escape(message[len(NOTE) :])}", highlight=False
+            )
+        else:
+            console.print(f"[yellow]standard compliance[/]: {escape(message)}", highlight=False)
 
 
 @app.command("check")
@@ -248,8 +255,7 @@ def render(result) -> None:  # type: ignore[no-untyped-def]
     for f in m2.findings:
         style = {"error": "red", "warning": "yellow", "notice": "cyan"}[f.severity]
         console.print(f"[{style}]{f.severity}[/]: {escape(f.message)}", highlight=False)
-    for w in result.warnings:
-        console.print(f"[yellow]standard compliance[/]: {escape(str(w))}", highlight=False)
+    _compliance([str(w) for w in result.warnings])
     for r in result.robustness:
         how = "all" if r.exact else f"{r.evaluated:,} sampled"
         interval = (
