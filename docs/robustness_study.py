@@ -23,11 +23,12 @@ from pathlib import Path
 
 from railval.case import check_case, load_case
 from railval.errors import InputError
+from railval.evidence import write_bag
 from railval.pipeline import fmu_description, run_case
 from railval.record import RunSettings
 from railval.robustness import Study, build_pool, study
 from railval.robustness_plot import box_plots
-from railval.runfolder import characteristic_values, newest_run, write_run_folder
+from railval.runfolder import characteristic_values, newest_run
 from railval.simulation import prepare_fmu
 from railval.synth import synthesize_case
 
@@ -97,7 +98,7 @@ def pool_study(
             raise InputError("rerun")
         run = newest_run(folder)  # the pool's simulation, reused
     except InputError:
-        run = write_run_folder(run_case(case, fmu, RunSettings(workers=workers)))  # type: ignore[arg-type]
+        run = write_bag(run_case(case, fmu, RunSettings(workers=workers)))  # type: ignore[arg-type]
     _, table, profile = characteristic_values(run)
     settings = [dict.fromkeys((1, 2, 3, 4), k) for k in SYMMETRIC]
     settings += [{1: k, 2: 3, 3: 3, 4: 3} for k in ASYMMETRIC if k != 3]

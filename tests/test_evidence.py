@@ -198,14 +198,17 @@ def test_reproduce_on_the_demo_case_is_identical(tmp_path: Path) -> None:
 def test_a_zip_beyond_the_unpacking_limit_is_refused(
     bag: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """verify and reproduce unpack a zip only within limits, checked before writing."""
+    """verify reads a zip only within limits, checked on its headers before reading
+    (not intact, exit 1); reproduce refuses to run it (exit 2)."""
     assert runner.invoke(app, ["pack", str(bag)]).exit_code == 0
     zipped = bag.with_name(bag.name + ".zip")
     monkeypatch.setenv("RAILVAL_BAG_MAX_MB", "0.01")
-    for command in ("verify", "reproduce"):
-        result = runner.invoke(app, [command, str(zipped)])
-        assert result.exit_code == 2, result.output
-        assert "more than railval unpacks (0.01 MiB; set RAILVAL_BAG_MAX_MB" in result.output
+    result = runner.invoke(app, ["verify", str(zipped)])
+    assert result.exit_code == 1, result.output
+    assert "more than the limit 0.01 MiB (RAILVAL_BAG_MAX_MB)" in result.output
+    result = runner.invoke(app, ["reproduce", str(zipped)])
+    assert result.exit_code == 2, result.output
+    assert "not what its manifests say" in result.output
 
 
 def test_report_shows_values_that_are_not_finite_as_failing(
@@ -216,7 +219,7 @@ def test_report_shows_values_that_are_not_finite_as_failing(
     of crashing the run's evidence."""
     import json
 
-    from railval.report import render_report
+    from railval.evidence.report import render_report
 
     root = tmp_path / "data"
     shutil.copytree(nominal_run.run / "data", root)

@@ -9,7 +9,7 @@
    (while the executor's workers simulate the others);
 4. Method 2 (:mod:`railval.method2`) and the verdict's robustness to the choice of
    sections (:mod:`railval.robustness`);
-5. the :class:`RunResult`; :mod:`railval.runfolder` archives it.
+5. the :class:`RunResult`; :mod:`railval.evidence` archives it.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
-"""Run folders (``CASE/runs/<UTC timestamp>-<id>/``): the run record, and reading runs back.
+"""Run folders (``CASE/runs/<UTC timestamp>-<id>/``): reading runs back for the study.
 
 Each run folder is a BagIt bag written by :mod:`railval.evidence` (layout there and in
-``docs/evidence.md``); its ``data/provenance.json`` holds the :class:`RunRecord` under
+``docs/evidence.md``); its ``data/provenance.json`` holds the run record under
 ``record``. Run folders of the flat layout written before (``run.json`` and the outputs
 at the top) are still read.
 """
@@ -10,76 +10,17 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import pandas as pd
 
-from railval import __version__
 from railval.errors import InputError
 from railval.profile import Profile, load_profile
-from railval.record import RunRecord, relative_name, sha256
 
 if TYPE_CHECKING:
-    from railval.pipeline import RunResult
+    pass
 
 VALUES = "characteristic_values.parquet"
-
-
-def run_record(result: RunResult, stamp: str) -> RunRecord:
-    """The :class:`~railval.record.RunRecord` of a run (no absolute path in it)."""
-    case = result.case
-    fmu = result.fmu_path or case.fmu_path
-    origin = [
-        o if o.startswith("railval:") else relative_name(Path(o), case.root)
-        for o in case.profile.origin
-    ]
-    return RunRecord(
-        railval_version=__version__,
-        case=case.name,
-        synthetic=case.synthetic,
-        fmu={"file": relative_name(fmu, case.root), "sha256": sha256(fmu)},
-        interface=case.interface,
-        engine=case.engine,
-        engine_used=result.engine_used,
-        fmu_options={
-            k: v for k, v in case.fmu_options().items() if k not in ("interface", "engine")
-        }
-        | {"speed_parameter": case.speed_parameter},
-        profile=case.profile.id,
-        profile_origin=origin,
-        provisional_limits=list(result.method2.provisional_limits),
-        verdict=result.method2.verdict,
-        robustness=[robustness_dict(r) for r in result.robustness],
-        warnings=list(result.warnings),
-        failed_sections=dict(result.failed_sections),
-        executor=result.executor,
-        settings=result.settings.to_dict(),
-        timings_s=dict(result.timings),
-        created_utc=stamp,
-        relaxed_design_rules=list(result.method2.relaxed_design_rules),
-    )
-
-
-def robustness_dict(r: Any) -> dict[str, Any]:
-    return {
-        "per_zone": r.per_zone,
-        "combinations": r.combinations,
-        "evaluated": r.evaluated,
-        "exact": r.exact,
-        "seed": r.seed,
-        "share_validated": r.share,
-        "ci95": [r.ci_low, r.ci_high],
-    }
-
-
-def write_run_folder(
-    result: RunResult, *, command: list[str] | None = None, zip_copy: bool = False
-) -> Path:
-    """Archive the run as a new BagIt bag in ``CASE/runs/`` (:func:`railval.evidence.write_bag`);
-    an earlier run folder is never touched."""
-    from railval.evidence import write_bag
-
-    return write_bag(result, command=command, zip_copy=zip_copy)
 
 
 def values_file(run: Path) -> Path:

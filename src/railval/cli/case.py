@@ -107,6 +107,11 @@ def run(
     zip_copy: bool = typer.Option(
         False, "--zip", help="Also write a single-file copy RUN.zip of the run's bag."
     ),
+    sign: Path | None = typer.Option(
+        None,
+        "--sign",
+        help="Sign the run's bag with this private key (railval keygen NAME writes NAME.key).",
+    ),
     section_timeout: float | None = typer.Option(
         None,
         "--section-timeout",
@@ -141,13 +146,19 @@ def run(
     """
     with exit_on_error(), stoppable():
         from railval.errors import InputError
+        from railval.evidence import write_bag
         from railval.pipeline import run_case
         from railval.record import RunSettings
-        from railval.runfolder import write_run_folder
 
         case, fmu_path, checked = _load_and_check(folder)
         if scheduler is not None and dask_local is not None:
             raise InputError("give --scheduler or --dask-local, not both")
+        if sign is not None:
+            if no_save:
+                raise InputError("--sign signs the run folder: it cannot go with --no-save")
+            from railval.evidence.sign import _private_key
+
+            _private_key(sign)  # refused before the simulation, not after it
         settings = RunSettings(
             workers=workers,
             save=not no_save,
@@ -165,7 +176,7 @@ def run(
                 check=checked,
             )
         if settings.save:
-            write_run_folder(result, zip_copy=zip_copy)
+            write_bag(result, zip_copy=zip_copy, sign_key=sign)
     render(result)
     if result.failed_sections:
         raise typer.Exit(ExitCode.SIMULATION_ERROR)
@@ -325,4 +336,5 @@ def demo(
         section_timeout=None,
         scheduler=None,
         dask_local=None,
+        sign=None,
     )

@@ -1,4 +1,4 @@
-"""``railval verify``, ``railval reproduce``, ``railval report``, ``railval pack``."""
+"""``railval verify``, ``keygen``, ``sign``, ``reproduce``, ``report``, ``pack``."""
 
 from __future__ import annotations
 
@@ -12,29 +12,99 @@ from railval.cli.common import ExitCode, console, err_console, exit_on_error
 
 def verify(
     run: Path = typer.Argument(..., help="A run folder (a BagIt bag) or its .zip."),
+    key: Path | None = typer.Option(
+        None,
+        "--key",
+        help="Trusted public key(s), PEM (railval keygen NAME writes NAME.pub; several "
+        "keys may be concatenated): the bag must be signed by one of them.",
+    ),
 ) -> None:
-    """Check that an archived run is intact: every file against its SHA-256 in the bag's
-    manifest, each modified, missing or added file named; then the bagit library's own
-    validation. Exit 0 intact, 1 not intact, 2 not a bag. (RUN: a run folder's name.)
+    """Check an archived run: every file against its SHA-256 in the bag's manifests
+    (each modified, missing or added file named, an edited manifest as such); its
+    signature, if any (any change after signing named, re-hashed or not; with --key, by
+    a trusted key); and the bag against itself (verdict and Method 2 numbers re-derived
+    from the archived values and profile, CSV against Parquet, the FMU's SHA-256, every
+    file listed in provenance.json). A zip is read member by member, within stated
+    limits. Exit 0 intact, 1 not intact, 2 not a bag. (RUN: a run folder's name.)
 
     Example: railval verify cases/coach-demo/runs/RUN
     """
     with exit_on_error():
         from railval.evidence import verify as check
 
-        result = check(run)
+        result = check(run, key)
     for problem in result.problems:
         console.print(f"[red]{escape(problem)}[/]", highlight=False)
+    for problem in result.signature.problems:
+        console.print(f"[red]signature: {escape(problem)}[/]", highlight=False)
+    for problem in result.inconsistencies:
+        console.print(f"[red]inconsistent: {escape(problem)}[/]", highlight=False)
     if result.bagit_error and not result.problems:
         console.print(f"[red]bagit: {escape(result.bagit_error)}[/]", highlight=False)
+    sig = result.signature
+    if sig.status == "unsigned":
+        signed = "unsigned"
+    else:
+        signed = f"signed by {sig.fingerprint} on {sig.signed_utc}" + (
+            ", a trusted key" if sig.trusted else "" if sig.trusted is None else ", NOT trusted"
+        )
+        if sig.trusted is None and sig.status == "valid":
+            signed += " (not checked against a trusted key: give --key)"
     if result.intact:
         console.print(
-            f"[bold green]{escape(str(run))}: intact[/] ({result.files} files, SHA-256; "
-            "bagit validation passed)"
+            f"[bold green]{escape(str(run))}: intact[/] ({result.files} files, SHA-256"
+            + ("; bagit validation passed" if result.bagit_checked else "")
+            + f"; consistent with itself; {escape(signed)})",
+            highlight=False,
         )
         raise typer.Exit(ExitCode.OK)
-    console.print(f"[bold red]{escape(str(run))}: NOT intact[/] ({len(result.problems)} file(s))")
+    count = len(result.problems) + len(result.signature.problems) + len(result.inconsistencies)
+    console.print(
+        f"[bold red]{escape(str(run))}: NOT intact[/] ({count} finding(s); {escape(signed)})",
+        highlight=False,
+    )
     raise typer.Exit(ExitCode.FAILED)
+
+
+def keygen(
+    name: Path = typer.Argument(..., help="Path and name of the key pair: NAME.key, NAME.pub."),
+) -> None:
+    """Write a new Ed25519 key pair for signing run bags: NAME.key (private, readable by
+    you only; keep it secret) and NAME.pub (public: give it to whoever verifies).
+    Existing files are never overwritten.
+
+    Example: railval keygen my-test-house
+    """
+    with exit_on_error():
+        from railval.evidence import keygen as make
+
+        private, public, fp = make(name)
+    console.print(
+        f"wrote [bold]{escape(str(private))}[/] (private) and [bold]{escape(str(public))}[/] "
+        f"(public); fingerprint {fp}",
+        highlight=False,
+    )
+
+
+def sign(
+    run: Path = typer.Argument(..., help="A run folder (a BagIt bag)."),
+    key: Path = typer.Option(..., "--key", help="The private key (NAME.key of railval keygen)."),
+) -> None:
+    """Sign an archived run: an Ed25519 signature over the SHA-256 of every file of the
+    bag, with the time and the signer's public key, in the tag file
+    railval-signature.json. The bag must be intact (railval verify) first.
+
+    Example: railval sign cases/coach-demo/runs/RUN --key my-test-house.key
+    """
+    with exit_on_error():
+        from railval.evidence import sign_bag
+        from railval.evidence import verify as check
+
+        if not check(run).intact:
+            err_console.print("[bold red]the bag is not intact[/]: run 'railval verify'")
+            raise typer.Exit(ExitCode.FAILED)
+        fp = sign_bag(run, key)
+    console.print(f"signed [bold]{escape(str(run))}[/] with {fp}", highlight=False)
 
 
 def reproduce(
@@ -48,10 +118,10 @@ def reproduce(
     ),
 ) -> None:
     """Run an archived run again from the bag's own payload only (its case.toml, data,
-    effective profile and FMU, copied to a temporary folder) and compare: identical,
-    within tolerance (1e-9 of each quantity's std limit: floating point on another CPU or
-    library build), or different with the largest deviations. Exit 0 identical or within
-    tolerance with the same verdict, 1 otherwise.
+    effective profile and FMU, copied to a temporary folder) and compare everything it
+    archived: characteristic values, Method 2 (every number), the verdict wherever it is
+    written, robustness and the simulated signals, each within its stated tolerance
+    (docs/evidence.md). Exit 0 identical or within tolerance, 1 otherwise.
 
     Example: railval reproduce cases/coach-demo/runs/RUN
     """
@@ -63,20 +133,28 @@ def reproduce(
         f"archived verdict: {escape(result.verdict_archived)}; now: {escape(result.verdict_now)}",
         highlight=False,
     )
-    for row in result.largest:
+    for problem in result.inconsistencies:
+        console.print(f"[red]inconsistent: {escape(problem)}[/]", highlight=False)
+    for d in result.largest:
         console.print(
-            f"  {escape(row['quantity'])} {escape(row['signal'])} section "
-            f"{escape(row['section'])} ({row['value']}): archived {row['archived']!r}, now "
-            f"{row['now']!r} ({row['of_std_limit']:.2e} of the std limit)",
+            f"  {escape(d['file'])}: {escape(str(d['what']))}: archived {d['archived']!r}, "
+            f"now {d['now']!r}"
+            + (
+                f" ({d['of_tolerance']:.2g} x the tolerance)"
+                if d["of_tolerance"] != float("inf")
+                else ""
+            ),
             highlight=False,
         )
+    if len(result.differences) > 10:
+        console.print(f"  ... {len(result.differences) - 10} more difference(s)")
     color = {"identical": "green", "within tolerance": "green", "different": "red"}
     console.print(
         f"[bold {color[result.outcome]}]reproduced: {result.outcome}[/]"
         + (
-            f" (tolerance {result.tolerance:g} of each quantity's std limit)"
-            if result.outcome != "identical"
-            else " (every characteristic value equal bit for bit, same verdict)"
+            " (every archived number equal bit for bit, same verdict)"
+            if result.outcome == "identical"
+            else f" ({len(result.differences)} difference(s); tolerances in docs/evidence.md)"
         )
     )
     raise typer.Exit(ExitCode.OK if result.outcome != "different" else ExitCode.FAILED)
@@ -96,7 +174,7 @@ def report(
     """
     with exit_on_error():
         from railval.errors import InputError
-        from railval.report import write_report
+        from railval.evidence.report import write_report
 
         if not (run / "data" / "provenance.json").is_file():
             raise InputError("not a railval run bag: data/provenance.json is missing", path=run)

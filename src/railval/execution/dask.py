@@ -30,13 +30,11 @@ import atexit
 import contextlib
 import dataclasses
 import hashlib
-import io
 import logging
 import multiprocessing
 import sys
 import tempfile
 import uuid
-import zipfile
 from collections.abc import Callable, Generator, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -81,17 +79,6 @@ def _distributed() -> Any:
             "the Dask executor needs dask[distributed]: pip install 'railval[dask]'"
         ) from exc
     return distributed
-
-
-def fmu_bytes(path: Path) -> bytes:
-    """The FMU as ``.fmu`` bytes (an unpacked folder zipped in memory)."""
-    if path.is_file():
-        return path.read_bytes()
-    buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
-        for file in sorted(p for p in path.rglob("*") if p.is_file()):
-            archive.write(file, file.relative_to(path).as_posix())
-    return buffer.getvalue()
 
 
 def _install(data: bytes, digest: str, options: dict[str, Any], worker_id: str) -> None:
@@ -239,6 +226,8 @@ class DaskExecutor:
     ) -> Generator[SectionOutcome, None, None]:
         """Yield one outcome per section, in completion order."""
         distributed = _distributed()
+        from railval.fmu.package import fmu_bytes
+
         data = fmu_bytes(fmu_path)
         digest = hashlib.sha256(data).hexdigest()
         local = self.workers if self.scheduler is None else None
@@ -398,4 +387,4 @@ def _dask_logs_as_verbose_as_railval() -> Iterator[None]:
         logger.setLevel(before)
 
 
-__all__ = ["DaskExecutor", "connect", "dask_map", "fmu_bytes"]
+__all__ = ["DaskExecutor", "connect", "dask_map"]

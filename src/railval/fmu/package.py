@@ -7,6 +7,7 @@ temporary folder on :meth:`close`.
 
 from __future__ import annotations
 
+import io
 import logging
 import re
 import shutil
@@ -246,3 +247,14 @@ def _check_limits(archive: zipfile.ZipFile, path: Path) -> None:
         check_zip_limits(archive, path, "FMU", MAX_EXTRACTED_MB, MAX_EXTRACTED_FILES)
     except InputError as exc:
         raise FmuError(exc.message, path=path) from exc
+
+
+def fmu_bytes(path: Path) -> bytes:
+    """The FMU as ``.fmu`` bytes (an unpacked folder zipped in memory)."""
+    if path.is_file():
+        return path.read_bytes()
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        for file in sorted(p for p in path.rglob("*") if p.is_file()):
+            archive.write(file, file.relative_to(path).as_posix())
+    return buffer.getvalue()

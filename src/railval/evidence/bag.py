@@ -1,11 +1,11 @@
-"""Audit evidence: every run an immutable BagIt bag that anyone can verify and reproduce.
+"""Writing a run's evidence: every run an immutable BagIt bag.
 
 A run folder ``CASE/runs/<UTC timestamp>-<short id>/`` is a BagIt bag (RFC 8493, written
 with the ``bagit`` library; ``docs/evidence.md``)::
 
     bagit.txt  bag-info.txt  manifest-sha256.txt  tagmanifest-sha256.txt
     data/provenance.json           what ran, with what, where, when (no absolute path)
-    data/inputs/case.toml          the case as used, verbatim
+    data/inputs/case.toml          the case as used (fmu.path and case.profile: the bag's copies)
     data/inputs/sections.csv, track/, measured/
     data/inputs/profile.toml       the effective profile (every value, status, source)
     data/inputs/fmu/<name>.fmu     the FMU file that ran
@@ -14,9 +14,8 @@ with the ``bagit`` library; ``docs/evidence.md``)::
     data/outputs/report.html       the self-contained report
 
 It is written under a temporary name and renamed when complete; an earlier run is never
-touched. :func:`verify` checks every checksum itself and names each modified, missing or
-extra file, then runs the bagit library's own validation; :func:`reproduce` runs the
-bag's own inputs again and compares.
+touched; with a key it is signed before the rename (:mod:`railval.evidence.sign`). The
+bag's ``data/inputs`` is itself a case folder that loads and runs as it is.
 """
 
 from __future__ import annotations
@@ -26,11 +25,9 @@ import os
 import platform
 import shutil
 import sys
-import tempfile
 import tomllib
 import uuid
 import zipfile
-from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
@@ -39,35 +36,38 @@ from typing import TYPE_CHECKING, Any
 from railval import __version__
 from railval.errors import InputError
 from railval.io import atomic_directory, json_safe
-from railval.record import sha256
-from railval.runfolder import values_file
+from railval.record import RunRecord, relative_name, sha256
 
 if TYPE_CHECKING:
     from railval.pipeline import RunResult
-
-MANIFEST = "manifest-sha256.txt"
-TAG_MANIFEST = "tagmanifest-sha256.txt"
-PROVENANCE = "data/provenance.json"
 
 
 # -- writing ---------------------------------------------------------------------------
 
 
 def write_bag(
-    result: RunResult, *, command: list[str] | None = None, zip_copy: bool = False
+    result: RunResult,
+    *,
+    command: list[str] | None = None,
+    zip_copy: bool = False,
+    sign_key: Path | None = None,
 ) -> Path:
     """Archive a run as a new bag ``CASE/runs/<UTC timestamp>-<short id>``.
 
     Returns
     -------
     Path
-        The bag (also set as ``result.folder``); with ``zip_copy``, a single-file copy
-        ``<bag>.zip`` is written beside it.
+        The bag (also set as ``result.folder``); with ``sign_key`` (a private key of
+        ``railval keygen``) signed; with ``zip_copy``, a single-file copy ``<bag>.zip``
+        is written beside it.
     """
     import bagit  # type: ignore[import-untyped]
 
-    from railval.report import write_report
-    from railval.runfolder import run_record
+    from railval.evidence.report import write_report
+    from railval.evidence.sign import _private_key, sign_bag
+
+    if sign_key is not None:
+        _private_key(Path(sign_key))  # an unusable key is refused before anything is written
 
     case = result.case
     ended = datetime.now(UTC)
@@ -84,6 +84,11 @@ def write_bag(
         _write_outputs(result, outputs)
         record = run_record(result, stamp)
         provenance = _provenance(result, record.to_dict(), command or sys.argv, ended)
+        # every payload file, so that verify can tell one added later (and re-hashed)
+        provenance["files"] = sorted(
+            [p.relative_to(partial).as_posix() for p in partial.rglob("*") if p.is_file()]
+            + ["outputs/report.html"]
+        )
         (partial / "provenance.json").write_text(
             json.dumps(json_safe(provenance), indent=2, ensure_ascii=False) + "\n",
             encoding="utf-8",
@@ -102,6 +107,8 @@ def write_bag(
             checksums=["sha256"],
             processes=1,
         )
+        if sign_key is not None:
+            sign_bag(partial, Path(sign_key))
     result.folder = target
     if zip_copy:
         pack(target)
@@ -111,7 +118,11 @@ def write_bag(
 def _copy_inputs(result: RunResult, inputs: Path) -> None:
     case = result.case
     inputs.mkdir()
-    shutil.copy2(case.root / "case.toml", inputs / "case.toml")
+    fmu = result.fmu_path or case.fmu_path
+    fmu_name = fmu.name if fmu.is_file() else f"{fmu.name}.fmu"
+    (inputs / "case.toml").write_text(
+        _bag_case_toml(case.root / "case.toml", fmu_name), encoding="utf-8"
+    )
     shutil.copy2(case.root / "sections.csv", inputs / "sections.csv")
     (inputs / "track").mkdir()
     (inputs / "measured").mkdir()
@@ -127,14 +138,72 @@ def _copy_inputs(result: RunResult, inputs: Path) -> None:
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(source, target)
     (inputs / "profile.toml").write_text(case.profile.to_toml(), encoding="utf-8")
-    fmu = result.fmu_path or case.fmu_path
     (inputs / "fmu").mkdir()
     if fmu.is_file():
         shutil.copy2(fmu, inputs / "fmu" / fmu.name)
     else:  # an unpacked FMU folder: archived as the .fmu it is
-        from railval.execution.dask import fmu_bytes
+        from railval.fmu.package import fmu_bytes
 
-        (inputs / "fmu" / f"{fmu.name}.fmu").write_bytes(fmu_bytes(fmu))
+        (inputs / "fmu" / fmu_name).write_bytes(fmu_bytes(fmu))
+
+
+def _bag_case_toml(path: Path, fmu_name: str) -> str:
+    """The case's case.toml with ``fmu.path`` and ``case.profile`` pointing to the bag's
+    own FMU and effective profile (no path of this machine in the bag; the bag's inputs
+    load as a case). The rest as written (comments and layout are not kept)."""
+    import tomli_w
+
+    config = tomllib.loads(path.read_text(encoding="utf-8"))
+    config.setdefault("fmu", {})["path"] = f"fmu/{fmu_name}"
+    config.setdefault("case", {})["profile"] = "profile.toml"
+    recipe = config.get("synthetic", {}).get("recipe")
+    if isinstance(recipe, str):  # a recipe may name its FMU by an absolute path
+        import re
+
+        config["synthetic"]["recipe"] = re.sub(
+            r"([\"'])((?:/|[A-Za-z]:[\\/])[^\"'\n]*)\1",
+            lambda m: m[1] + Path(m[2]).name + m[1],
+            recipe,
+        )
+    return (
+        "# the case as run, written by railval into its run's bag: fmu.path and "
+        "case.profile name the bag's copies\n" + tomli_w.dumps(config)
+    )
+
+
+def run_record(result: RunResult, stamp: str) -> RunRecord:
+    """The :class:`~railval.record.RunRecord` of a run (no absolute path in it)."""
+    case = result.case
+    fmu = result.fmu_path or case.fmu_path
+    origin = [
+        o if o.startswith("railval:") else relative_name(Path(o), case.root)
+        for o in case.profile.origin
+    ]
+    return RunRecord(
+        railval_version=__version__,
+        case=case.name,
+        synthetic=case.synthetic,
+        fmu={"file": relative_name(fmu, case.root), "sha256": sha256(fmu)},
+        interface=case.interface,
+        engine=case.engine,
+        engine_used=result.engine_used,
+        fmu_options={
+            k: v for k, v in case.fmu_options().items() if k not in ("interface", "engine")
+        }
+        | {"speed_parameter": case.speed_parameter},
+        profile=case.profile.id,
+        profile_origin=origin,
+        provisional_limits=list(result.method2.provisional_limits),
+        verdict=result.method2.verdict,
+        robustness=[robustness_dict(r) for r in result.robustness],
+        warnings=list(result.warnings),
+        failed_sections=dict(result.failed_sections),
+        executor=result.executor,
+        settings=result.settings.to_dict(),
+        timings_s=dict(result.timings),
+        created_utc=stamp,
+        relaxed_design_rules=list(result.method2.relaxed_design_rules),
+    )
 
 
 def _write_outputs(result: RunResult, outputs: Path) -> None:
@@ -151,12 +220,23 @@ def _write_outputs(result: RunResult, outputs: Path) -> None:
     )
     result.method2.to_json(outputs / "method2.json")
     result.method2.to_csv(outputs / "method2.csv")
-    from railval.runfolder import robustness_dict
-
     (outputs / "robustness.json").write_text(
         json.dumps(json_safe([robustness_dict(r) for r in result.robustness]), indent=2) + "\n",
         encoding="utf-8",
     )
+
+
+def robustness_dict(r: Any) -> dict[str, Any]:
+    """A robustness line of a run as JSON-ready values."""
+    return {
+        "per_zone": r.per_zone,
+        "combinations": r.combinations,
+        "evaluated": r.evaluated,
+        "exact": r.exact,
+        "seed": r.seed,
+        "share_validated": r.share,
+        "ci95": [r.ci_low, r.ci_high],
+    }
 
 
 def _dependencies() -> dict[str, str]:
@@ -268,192 +348,3 @@ def pack(bag: Path) -> Path:
         for file in sorted(p for p in bag.rglob("*") if p.is_file()):
             archive.write(file, f"{bag.name}/{file.relative_to(bag).as_posix()}")
     return target
-
-
-# -- verifying -------------------------------------------------------------------------
-
-
-@dataclass
-class Verification:
-    """What :func:`verify` found: ``problems`` name each file (empty: intact)."""
-
-    bag: str
-    files: int = 0
-    problems: list[str] = field(default_factory=list)
-    bagit_error: str | None = None
-
-    @property
-    def intact(self) -> bool:
-        """True when every checksum matches and nothing is missing or extra."""
-        return not self.problems and self.bagit_error is None
-
-
-def _manifest(path: Path) -> dict[str, str]:
-    entries: dict[str, str] = {}
-    for line in path.read_text(encoding="utf-8").splitlines():
-        if line.strip():
-            digest, name = line.split(None, 1)
-            entries[name.strip()] = digest
-    return entries
-
-
-def verify(path: str | Path) -> Verification:
-    """Check a bag (folder or zip): every file of its manifests by its own checksum,
-    files missing, files added; then the bagit library's validation.
-
-    Raises
-    ------
-    InputError
-        ``path`` is not a bag (or a zip of one).
-    """
-    path = Path(path)
-    if path.is_file() and zipfile.is_zipfile(path):
-        with tempfile.TemporaryDirectory(prefix="railval-verify-") as tmp:
-            bag = unzip(path, Path(tmp))
-            result = verify(bag)
-            result.bag = str(path)
-            return result
-    if not (path / "bagit.txt").is_file() or not (path / MANIFEST).is_file():
-        raise InputError(f"not a railval run bag: bagit.txt or {MANIFEST} is missing", path=path)
-    result = Verification(bag=str(path))
-    listed = _manifest(path / MANIFEST)
-    tags = _manifest(path / TAG_MANIFEST) if (path / TAG_MANIFEST).is_file() else {}
-    for name, digest in sorted({**listed, **tags}.items()):
-        file = path / name
-        if not file.is_file():
-            result.problems.append(f"missing: {name}")
-        elif sha256(file) != digest:
-            result.problems.append(f"modified: {name} (SHA-256 differs from the manifest)")
-    present = {p.relative_to(path).as_posix() for p in (path / "data").rglob("*") if p.is_file()}
-    for name in sorted(present - set(listed)):
-        result.problems.append(f"added: {name} (not in the manifest)")
-    result.files = len(listed)
-    import bagit
-
-    try:
-        bagit.Bag(str(path)).validate(processes=1)
-    except bagit.BagError as exc:
-        result.bagit_error = str(exc).splitlines()[0]
-    return result
-
-
-BAG_MAX_MB = 16384.0  # default limit on a bag zip's unpacked size [MiB]
-BAG_MAX_FILES = 1_000_000  # and on its number of files
-
-
-def unzip(archive: Path, into: Path) -> Path:
-    """Unpack a bag's zip (members confined to ``into``, within 16 GiB and a million
-    files: ``RAILVAL_BAG_MAX_MB`` / ``RAILVAL_BAG_MAX_FILES``); returns the bag folder."""
-    from railval.io import check_zip_limits
-
-    with zipfile.ZipFile(archive) as z:
-        check_zip_limits(z, archive, "bag", BAG_MAX_MB, BAG_MAX_FILES)
-        names = z.namelist()
-        tops = {n.split("/", 1)[0] for n in names}
-        for member in names:
-            if not (into / member).resolve().is_relative_to(into.resolve()):
-                raise InputError(f"zip member {member!r} leads outside", path=archive)
-        z.extractall(into)
-    if len(tops) != 1:
-        raise InputError("not a zipped bag: more than one top-level folder", path=archive)
-    return into / tops.pop()
-
-
-# -- reproducing -----------------------------------------------------------------------
-
-REPRODUCE_TOLERANCE = 1e-9  # of each quantity's std limit: a different CPU or library
-
-
-@dataclass
-class Reproduction:
-    """What :func:`reproduce` found."""
-
-    outcome: str  # identical, within tolerance, different
-    verdict_archived: str
-    verdict_now: str
-    largest: list[dict[str, Any]] = field(default_factory=list)
-    tolerance: float = REPRODUCE_TOLERANCE
-
-
-def reproduce(path: str | Path, workers: int = 0) -> Reproduction:
-    """Run a bag again from its own payload only (copied to a temporary case folder),
-    and compare the characteristic values and the verdict with the archived ones.
-
-    ``identical``: every value equal bit for bit; ``within tolerance``: every difference
-    at most 1e-9 of its quantity's std limit (what a different CPU or library build can
-    change in floating point; far below any verdict's margin); else ``different``, with
-    the largest deviations by quantity, signal and section.
-    """
-    import pandas as pd
-
-    from railval.pipeline import load_and_check, run_case
-    from railval.record import RunSettings
-
-    path = Path(path)
-    with tempfile.TemporaryDirectory(prefix="railval-reproduce-") as tmp:
-        bag = unzip(path, Path(tmp) / "bag") if path.is_file() else path
-        check = verify(bag)
-        if not check.intact:
-            raise InputError("the bag is not intact; run 'railval verify' for the list", path=path)
-        case_dir = Path(tmp) / "case"
-        shutil.copytree(bag / "data" / "inputs", case_dir)
-        config = tomllib.loads((case_dir / "case.toml").read_text(encoding="utf-8"))
-        fmu_file = next((case_dir / "fmu").iterdir())
-        config.setdefault("fmu", {})["path"] = f"fmu/{fmu_file.name}"
-        config.setdefault("case", {})["profile"] = "profile.toml"
-        import tomli_w
-
-        (case_dir / "case.toml").write_text(tomli_w.dumps(config), encoding="utf-8")
-        provenance = json.loads((bag / PROVENANCE).read_text(encoding="utf-8"))
-        record = provenance["record"]
-        archived = pd.read_parquet(values_file(bag))
-        case, fmu, checked = load_and_check(case_dir)
-        settings = RunSettings.from_dict(record.get("settings", {}))
-        settings = RunSettings(
-            workers=workers,
-            robustness_samples=settings.robustness_samples,
-            robustness_seed=settings.robustness_seed,
-            save=False,
-            section_timeout_s=settings.section_timeout_s,
-        )
-        now = run_case(case, fmu, settings, check=checked)
-    return _compare(archived, now.characteristic, record["verdict"], now.method2.verdict, case)
-
-
-def _compare(old: Any, new: Any, verdict_old: str, verdict_new: str, case: Any) -> Reproduction:
-    import numpy as np
-
-    keys = ["section", "quantity", "signal"]
-    merged = old.merge(new, on=keys, how="outer", suffixes=("_archived", "_now"), indicator=True)
-    rows = []
-    worst_relative = 0.0
-    identical = bool((merged["_merge"] == "both").all())
-    for _, r in merged.iterrows():
-        limit = case.profile.quantities[r["quantity"]].limit_std.value
-        for column in ("simulated", "measured"):
-            a, b = r.get(f"{column}_archived"), r.get(f"{column}_now")
-            same = (a == b) or (np.isnan(a) and np.isnan(b)) if r["_merge"] == "both" else False
-            if not same:
-                identical = False
-                delta = abs(b - a) if r["_merge"] == "both" else float("inf")
-                worst_relative = max(worst_relative, delta / limit)
-                rows.append(
-                    {
-                        "quantity": r["quantity"],
-                        "signal": r["signal"],
-                        "section": r["section"],
-                        "value": column,
-                        "archived": a,
-                        "now": b,
-                        "difference": delta,
-                        "of_std_limit": delta / limit,
-                    }
-                )
-    rows.sort(key=lambda x: -x["of_std_limit"])
-    if identical and verdict_old == verdict_new:
-        outcome = "identical"
-    elif worst_relative <= REPRODUCE_TOLERANCE and verdict_old == verdict_new:
-        outcome = "within tolerance"
-    else:
-        outcome = "different"
-    return Reproduction(outcome, verdict_old, verdict_new, rows[:10])

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import base64
 import io
-import json
 import math
 from importlib import resources
 from pathlib import Path
@@ -55,41 +54,28 @@ def _bar_chart(quantities: list[dict[str, Any]]) -> str:
     return _png(fig)
 
 
-def _section_plot(
-    sid: str,
-    simulated: pd.DataFrame,
-    measured: pd.DataFrame,
-    signals: dict[str, dict[str, Any]],
-) -> str:
+def _section_plot(sid: str, traces: dict[str, tuple[pd.Series, pd.Series | None, str]]) -> str:
+    """Each signal of a section: simulated and measured over the section proper."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = list(signals)
-    # at most about 1500 points a line: a picture of the signals, not their data (which
-    # the bag holds)
-    simulated = simulated.iloc[:: max(1, len(simulated) // 1500)]
-    measured = measured.iloc[:: max(1, len(measured) // 1500)]
+    names = list(traces)
     cols = 3
     rows = max(1, math.ceil(len(names) / cols))
     # shared time axes and few ticks: drawing tick labels is most of the time it takes
     fig, axes = plt.subplots(rows, cols, figsize=(12, 2.1 * rows), squeeze=False, sharex=True)
-    for ax, sid_signal in zip(axes.flat, names, strict=False):
-        spec = signals[sid_signal]
-        sim = spec["sign"] * simulated[spec["fmu_output"]]
-        if spec.get("fmu_divide_by"):
-            sim = sim / simulated[spec["fmu_divide_by"]]
-        ax.plot(simulated.index, sim, linewidth=0.8, label="simulated")
-        if spec["measured_column"] in measured.columns:
-            ax.plot(
-                measured.index,
-                measured[spec["measured_column"]],
-                linewidth=0.8,
-                alpha=0.8,
-                label="measured",
-            )
-        ax.set_title(f"{sid_signal} [{spec['fmu_unit']}]", fontsize=9)
+    for ax, name in zip(axes.flat, names, strict=False):
+        sim, meas, unit = traces[name]
+        # at most about 1500 points a line: a picture of the signals, not their data
+        # (which the bag holds)
+        sim = sim.iloc[:: max(1, len(sim) // 1500)]
+        ax.plot(sim.index, sim.to_numpy(), linewidth=0.8, label="simulated")
+        if meas is not None:
+            meas = meas.iloc[:: max(1, len(meas) // 1500)]
+            ax.plot(meas.index, meas.to_numpy(), linewidth=0.8, alpha=0.8, label="measured")
+        ax.set_title(f"{name} [{unit}]", fontsize=9)
         ax.tick_params(labelsize=7)
         ax.locator_params(axis="y", nbins=3)
         ax.locator_params(axis="x", nbins=5)
@@ -137,43 +123,70 @@ def _drawn(x: float | None) -> float:
     return SYMBOL_LIMIT if x is None else float(x)
 
 
-def _archived_measured(inputs: Path) -> dict[str, pd.DataFrame]:
-    """The measured signals of each section of an archived run's inputs, read as the run
-    read them (own files or cut from recordings; :func:`railval.case.read_measured_data`);
-    a section whose data cannot be read is left out of the plots."""
-    from railval.case import load_case, read_measured_data
+def _archived_case(inputs: Path) -> Any:
+    """The case of an archived run's inputs (its case.toml names the bag's FMU and
+    profile), or ``None`` where it cannot be read (the report then shows no signals)."""
+    from railval.case import load_case
     from railval.errors import InputError
 
     try:
-        case = load_case(inputs, profile_file=inputs / "profile.toml")
+        return load_case(inputs, profile_file=inputs / "profile.toml")
     except InputError:
-        return {}
-    frames = {}
+        return None
+
+
+def _section_plots(case: Any, outputs: Path) -> list[dict[str, Any]]:
+    """Each section's simulated and measured signals over the section proper, read as the
+    run read them (the case's signal rules; measured files or recordings)."""
+    from railval.case import read_measured_data
+
+    plots: list[dict[str, Any]] = []
+    if case is None:
+        return plots
     for section in case.sections:
+        sim_file = outputs / "simulated" / f"{section.id}.parquet"
+        if not sim_file.is_file():
+            continue
+        duration = section.duration_s
+        simulated = pd.read_parquet(sim_file)
         data = read_measured_data(case, section)
-        if not data.problems:
-            frames[section.id] = data.frame
-    return frames
+        measured = data.frame if not data.problems else pd.DataFrame()
+        signals = {
+            sid: (case.signals[sid], unit)
+            for qid, ids in case.quantities.items()
+            for sid in ids
+            for unit in [case.profile.quantities[qid].signal_unit]
+        }
+        outputs_of = {c: simulated[c].to_numpy() for c in simulated.columns}
+        proper = (simulated.index >= -1e-9) & (simulated.index <= duration + 1e-9)
+        traces = {}
+        for sid, (spec, _) in signals.items():
+            sim = pd.Series(spec.simulated(outputs_of), index=simulated.index)[proper]
+            meas = None
+            if spec.measured_column in measured.columns:
+                column = measured[spec.measured_column]
+                inside = (column.index >= -1e-9) & (column.index <= duration + 1e-9)
+                meas = column[inside]
+            traces[sid] = (sim, meas, spec.fmu_unit)
+        plots.append(
+            {"id": section.id, "zone": section.zone, "png": _section_plot(section.id, traces)}
+        )
+    return plots
 
 
 def render_report(root: Path) -> str:
     """The report's HTML for a bag's payload folder ``root`` (a run's ``data/``)."""
-    import tomllib
-
     from jinja2 import Environment, select_autoescape
 
-    from railval.profile import load_profile
+    from railval.evidence.archive import ArchivedRun, BagFiles
 
-    provenance = json.loads((root / "provenance.json").read_text(encoding="utf-8"))
-    record = provenance["record"]
+    with BagFiles(root) as files:
+        run = ArchivedRun.read(files, data="")
+    provenance, record, method2, table = run.provenance, run.record, run.method2, run.values
     outputs, inputs = root / "outputs", root / "inputs"
-    method2 = json.loads((outputs / "method2.json").read_text(encoding="utf-8"))
-    table = pd.read_parquet(outputs / "characteristic_values.parquet")
-    config = tomllib.loads((inputs / "case.toml").read_text(encoding="utf-8"))
-    profile = load_profile(inputs / "profile.toml")
-    sections = pd.read_csv(inputs / "sections.csv", dtype={"id": str})
+    profile = run.profile()
+    case = _archived_case(inputs)
     failed = record.get("failed_sections", {})
-    archived_measured = _archived_measured(inputs)
     quantities = []
     for q in method2["quantities"]:
         decimals = max(0, 2 - math.floor(math.log10(q["limit_std"]))) if q["limit_std"] else 3
@@ -213,40 +226,8 @@ def render_report(root: Path) -> str:
             for q in quantities
         ]
     )
-    signals = config.get("signals", {})
-    plots = []
-    for _, row in sections.iterrows():
-        sid = str(row["id"])
-        sim_file = outputs / "simulated" / f"{sid}.parquet"
-        if not sim_file.is_file():
-            continue
-        measured = archived_measured.get(sid, pd.DataFrame())
-        specs = {
-            k: {
-                "fmu_output": v["fmu_output"],
-                "fmu_divide_by": v.get("fmu_divide_by"),
-                "sign": float(v.get("sign", 1.0)),
-                "measured_column": v["measured_column"],
-                "fmu_unit": v["fmu_unit"],
-            }
-            for k, v in signals.items()
-        }
-        # the section proper (the archived signals hold the lead-in, lead-out and
-        # measured margins too, over which they were filtered)
-        duration = (float(row["end_m"]) - float(row["start_m"])) / (float(row["speed_kmh"]) / 3.6)
-        simulated = pd.read_parquet(sim_file)
-        simulated = simulated[(simulated.index >= -1e-9) & (simulated.index <= duration + 1e-9)]
-        if not measured.empty:
-            measured = measured[(measured.index >= -1e-9) & (measured.index <= duration + 1e-9)]
-        plots.append(
-            {
-                "id": sid,
-                "zone": int(row["zone"]),
-                "png": _section_plot(sid, simulated, measured, specs),
-            }
-        )
-    robustness_file = outputs / "robustness.json"
-    robust = json.loads(robustness_file.read_text()) if robustness_file.is_file() else []
+    plots = _section_plots(case, outputs)
+    robust = run.robustness
     lines = [
         f"{100 * r['share_validated']:.1f} % of the {r['combinations']:,} selections of "
         f"{'/'.join(str(v) for v in r['per_zone'].values())} sections per zone validate"
@@ -254,8 +235,9 @@ def render_report(root: Path) -> str:
         for r in robust
     ]
     zones = []
-    for zone in sorted(set(sections["zone"])):
-        ids = [str(i) for i in sections.loc[sections["zone"] == zone, "id"]]
+    section_zones = {} if case is None else {s.id: s.zone for s in case.sections}
+    for zone in sorted(set(section_zones.values())):
+        ids = [i for i, z in section_zones.items() if z == zone]
         zones.append(
             {"zone": int(zone), "sections": len(ids), "failed": sum(i in failed for i in ids)}
         )
