@@ -336,3 +336,25 @@ def test_no_absolute_path_anywhere_in_a_bag_and_its_inputs_are_a_case(
     assert case.fmu_path.parent == (inputs / "fmu").resolve()
     assert case.profile_ref == "profile.toml"
     assert check_case(case).problems == []
+
+
+def test_run_signs_its_bag_and_refuses_an_unusable_key_first(
+    cases: dict[str, Path], tmp_path: Path
+) -> None:
+    from case_helpers import copy_of
+
+    keys = tmp_path / "keys"
+    assert runner.invoke(app, ["keygen", str(keys / "crew")]).exit_code == 0
+    with copy_of(cases["nominal"], "signed-run") as folder:
+        bad = tmp_path / "not-a-key.key"
+        bad.write_text("nonsense")
+        result = runner.invoke(app, ["run", str(folder), "--sign", str(bad)])
+        assert result.exit_code == 2 and "not an unencrypted PEM private key" in result.output
+        assert not (folder / "runs").exists()  # refused before anything ran
+        result = runner.invoke(
+            app, ["run", str(folder), "--workers", "2", "--sign", str(keys / "crew.key")]
+        )
+        assert result.exit_code == 0, result.output
+        (run,) = (folder / "runs").iterdir()
+        code, output = _verify(run, "--key", str(keys / "crew.pub"))
+        assert code == 0 and "a trusted key" in output, output
