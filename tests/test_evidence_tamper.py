@@ -258,6 +258,25 @@ def test_signed_bags_name_every_change_after_signing(bag: Path, tmp_path: Path) 
     assert code == 0 and "a trusted key" in output, output
 
 
+REHASHED = [h for h in TAMPERS if not h.startswith("re-hashed") and "manifest" not in h]
+
+
+@pytest.mark.parametrize("how", REHASHED)
+def test_signed_bag_names_each_re_hashed_tamper(bag: Path, tmp_path: Path, how: str) -> None:
+    """Signed, then tampered and the manifests re-made as a forger would: every change
+    is named by the signature (the re-made manifests undo a manifest edit itself, which
+    is why those two are not here)."""
+    from railval.evidence import keygen, sign_bag
+
+    private, public, _ = keygen(tmp_path / "keys" / "k")
+    sign_bag(bag, private)
+    TAMPERS[how][0](bag)
+    _rehash(bag)
+    code, output = _verify(bag, "--key", str(public))
+    assert code == 1, output
+    assert "signature: changed after signing: " in output, output
+
+
 def test_a_moved_bag_is_intact_and_a_missing_one_is_not_a_bag(bag: Path, tmp_path: Path) -> None:
     moved = tmp_path / "a" / "b" / "renamed-run"
     moved.parent.mkdir(parents=True)
@@ -295,10 +314,13 @@ def test_a_zip_bomb_is_refused_from_its_headers(bag: Path, tmp_path: Path) -> No
     script = (
         "import resource, sys, tracemalloc\n"
         "from railval.evidence import verify\n"
+        "import railval.evidence.verify, railval.method2, pandas, pyarrow.parquet\n"
+        "before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
         "tracemalloc.start()\n"
         f"r = verify({str(archive)!r})\n"
         "peak = tracemalloc.get_traced_memory()[1]\n"
-        "print(peak, '|'.join(r.problems))\n"
+        "grown = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) * 1024\n"
+        "print(max(peak, grown), '|'.join(r.problems))\n"
     )
     env = dict(os.environ, TMPDIR=str(scratch))
     done = subprocess.run(
