@@ -1,8 +1,16 @@
-"""Shared fixtures: the test FMUs, built once per session with the system C compiler."""
+"""Shared fixtures: the test FMUs, built once per session with the system C compiler.
+
+The session runs in a temporary directory of its own (``TMPDIR`` and ``tempfile``'s
+default, inherited by worker processes), so that what railval leaves in the temporary
+directory is this session's alone: another process creating ``railval-*`` folders beside
+it (a second test run, a user's run) can no longer fail a test.
+"""
 
 from __future__ import annotations
 
+import os
 import shutil
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -10,6 +18,27 @@ import pandas as pd
 import pytest
 
 from railval.fmu import build_fmu
+
+_SESSION_TMP: dict[str, str] = {}
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    root = tempfile.mkdtemp(prefix="rvtest-")
+    _SESSION_TMP.update(root=root, previous=os.environ.get("TMPDIR", ""))
+    os.environ["TMPDIR"] = root
+    tempfile.tempdir = root
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    root = _SESSION_TMP.get("root")
+    if root:
+        tempfile.tempdir = None
+        if _SESSION_TMP["previous"]:
+            os.environ["TMPDIR"] = _SESSION_TMP["previous"]
+        else:
+            os.environ.pop("TMPDIR", None)
+        shutil.rmtree(root, ignore_errors=True)
+
 
 FMU_SOURCES = Path(__file__).parent / "fmus"
 VERSIONS = ("fmi2", "fmi3")

@@ -126,6 +126,8 @@ def read_measured_data(case: Case, section: Section) -> MeasuredData:
             problems += [problem] if problem else []
     if problems:
         return _refused(label, problems, notes)
+    if not converted:  # no quantity names a signal: the Method 2 design says so
+        return MeasuredData(pd.DataFrame(index=pd.Index([], name="time_s")), label)
 
     # the section start on the recording's time axis
     duration = section.duration_s
