@@ -23,7 +23,7 @@ import csv
 import math
 import re
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -87,19 +87,7 @@ class ChannelInfo:
         """JSON form (non-finite numbers as ``None``)."""
         from railval.io import json_safe
 
-        return json_safe(
-            {
-                "name": self.name,
-                "group": self.group,
-                "group_name": self.group_name,
-                "unit": self.unit,
-                "samples": self.samples,
-                "rate_hz": self.rate_hz,
-                "t_first_s": self.t_first_s,
-                "t_last_s": self.t_last_s,
-                "jitter": self.jitter,
-            }
-        )
+        return json_safe(asdict(self))
 
 
 def time_axis_stats(t: np.ndarray) -> tuple[float, float]:
@@ -165,7 +153,7 @@ def read_table_file(path: Path, time_column: str = "time_s") -> list[Channel]:
             head = handle.read(1 << 16)
         # the encoding and the separator from the file's head; pandas reads the rest
         first = decode_text(head.split(b"\n", 1)[0], path, "CSV file", bom_ok=True)
-        headers = _csv_headers(first, path)
+        headers = csv_headers(first, path)
         try:
             frame = pd.read_csv(path, encoding="utf-8-sig", low_memory=False)
         except UnicodeDecodeError as exc:
@@ -217,7 +205,9 @@ def read_table_file(path: Path, time_column: str = "time_s") -> list[Channel]:
     ]
 
 
-def _csv_headers(text: str, path: Path) -> list[str]:
+def csv_headers(text: str, path: Path) -> list[str]:
+    """The column names of a CSV's first line; InputError for an empty first line or
+    columns separated by ``;``, tabs or ``|`` instead of ``,`` (named)."""
     first = text.split("\n", 1)[0].rstrip("\r").lstrip("\ufeff")
     if not first.strip():
         raise InputError("the first line (the column names) is empty", path=path)

@@ -220,13 +220,11 @@ def _relative(path: Path, root: Path) -> str:
 
 
 def _own_file(case: Case, section: Section) -> Path | None:
-    from railval.case.model import DATA_SUFFIXES
+    """The section's own measured file (``measured/ID.*``), where there is one."""
+    from railval.case.model import data_file
 
-    for suffix in DATA_SUFFIXES:
-        path = case.root / "measured" / f"{section.id}{suffix}"
-        if path.exists():
-            return path
-    return None
+    candidate = data_file(case.root / "measured", section.id)
+    return candidate if candidate.exists() or candidate.is_symlink() else None
 
 
 def _in_unit(
@@ -280,15 +278,13 @@ _ALIASES = {
     "m/sec^2": "m/s2",
     "m/sec2": "m/s2",
     "sec": "s",
-    "deg": None,
 }
 
 
 def _unit_alias(unit: str) -> str:
     """A file's spelling of a unit in railval's table's spelling (``m/s²`` is ``m/s2``)."""
     text = unit.strip()
-    alias = _ALIASES.get(text, text)
-    return alias if alias is not None else text
+    return _ALIASES.get(text, text)
 
 
 def _scaled(channel: Channel, scale: float) -> Channel:

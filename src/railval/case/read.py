@@ -32,6 +32,7 @@ from railval.case.plausible import PLAUSIBLE
 from railval.errors import InputError, unknown_name_message
 from railval.io import decode_text, read_toml, require_file
 from railval.profile import DEFAULT_PROFILE, load_profile, shipped_profiles
+from railval.recordings import csv_headers
 from railval.schema import Key, safe_id, unknown_key
 from railval.schema import read_table as read_keys
 from railval.track import CHANNEL_UNITS, CHANNELS
@@ -426,18 +427,13 @@ def _read_sections(
     try:
         require_file(path, path.name)
         text = decode_text(path.read_bytes(), path, path.name, bom_ok=True)
+        csv_headers(text, path)  # the separator named where it is not ','
         table = pd.read_csv(io.StringIO(text), dtype={"id": str}, keep_default_na=False)
     except InputError as exc:
         problems.append(f"{path.name}: {exc.message}")
         return []
     except Exception as exc:  # pandas raises many types for unreadable files
         problems.append(f"{path.name}: cannot read: {exc}")
-        return []
-    if len(table.columns) == 1 and ";" in str(table.columns[0]):
-        problems.append(
-            f"{path.name}: the columns are separated by semicolons; railval reads "
-            "comma-separated CSV with '.' as the decimal point"
-        )
         return []
     missing = [c for c in SECTION_COLUMNS if c not in table.columns]
     if missing:

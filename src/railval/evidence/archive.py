@@ -181,11 +181,12 @@ class BagFiles:
         """``name`` as UTF-8 text."""
         return self.read_bytes(name).decode("utf-8")
 
-    def extract(self, into: Path) -> Path:
-        """Copy every readable file under ``into`` (streamed, within the limits); returns
-        ``into``. For a folder, a copy."""
-        for name in sorted(self.names()):
-            target = into / name
+    def extract(self, into: Path, folder: str = "") -> Path:
+        """Copy every readable file of the bag's ``folder`` (default: all) under ``into``,
+        relative to that folder (streamed, within the limits); returns ``into``."""
+        prefix = folder.rstrip("/") + "/" if folder else ""
+        for name in sorted(n for n in self.names() if n.startswith(prefix)):
+            target = into / name[len(prefix) :]
             target.parent.mkdir(parents=True, exist_ok=True)
             with target.open("wb") as out:
                 for block in self.chunks(name):

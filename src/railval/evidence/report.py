@@ -151,16 +151,11 @@ def _section_plots(case: Any, outputs: Path) -> list[dict[str, Any]]:
         simulated = pd.read_parquet(sim_file)
         data = read_measured_data(case, section)
         measured = data.frame if not data.problems else pd.DataFrame()
-        signals = {
-            sid: (case.signals[sid], unit)
-            for qid, ids in case.quantities.items()
-            for sid in ids
-            for unit in [case.profile.quantities[qid].signal_unit]
-        }
+        signals = {sid: case.signals[sid] for ids in case.quantities.values() for sid in ids}
         outputs_of = {c: simulated[c].to_numpy() for c in simulated.columns}
         proper = (simulated.index >= -1e-9) & (simulated.index <= duration + 1e-9)
         traces = {}
-        for sid, (spec, _) in signals.items():
+        for sid, spec in signals.items():
             sim = pd.Series(spec.simulated(outputs_of), index=simulated.index)[proper]
             meas = None
             if spec.measured_column in measured.columns:

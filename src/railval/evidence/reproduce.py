@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import io
 import math
-import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -75,8 +74,7 @@ def reproduce(path: str | Path, workers: int = 0) -> Reproduction:
     with tempfile.TemporaryDirectory(prefix="railval-reproduce-") as tmp, BagFiles(path) as files:
         run = ArchivedRun.read(files)
         case_dir = Path(tmp) / "case"
-        files.extract(Path(tmp) / "bag")
-        shutil.copytree(Path(tmp) / "bag" / "data" / "inputs", case_dir)
+        files.extract(case_dir, "data/inputs")
         _point_to_bag(case_dir)
         case, fmu, checked = load_and_check(case_dir)
         settings = RunSettings.from_dict(run.record.get("settings", {}))

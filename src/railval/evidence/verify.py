@@ -87,7 +87,7 @@ def verify(path: str | Path, key: Path | None = None) -> Verification:
             )
         digests = _checksums(files, result)
         result.signature = check_signature(files, digests, keys)
-        _consistency(files, result)
+        _consistency(files, result, digests)
         if not files.is_zip and not result.problems:
             _bagit(Path(path), result)
     return result
@@ -142,8 +142,9 @@ def _bagit(path: Path, result: Verification) -> None:
         result.bagit_error = str(exc).splitlines()[0]
 
 
-def _consistency(files: BagFiles, result: Verification) -> None:
-    """The bag against itself: re-derive the verdict and Method 2 from its own values."""
+def _consistency(files: BagFiles, result: Verification, digests: dict[str, str]) -> None:
+    """The bag against itself: re-derive the verdict and Method 2 from its own values
+    (``digests``: every file's SHA-256 from the checksum pass, not hashed again)."""
     from railval.method2 import score
 
     say = result.inconsistencies.append
@@ -195,7 +196,7 @@ def _consistency(files: BagFiles, result: Verification) -> None:
     if not files.exists(fmu_file):
         say(f"{PROVENANCE}: the FMU {fmu_file} it names is not in the bag")
     else:
-        digest = files.sha256(fmu_file)
+        digest = digests[fmu_file]
         for where, want in (
             (f"{PROVENANCE} fmu.sha256", fmu.get("sha256")),
             (f"{PROVENANCE} record.fmu.sha256", record.get("fmu", {}).get("sha256")),
