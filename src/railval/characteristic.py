@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -29,7 +30,6 @@ from railval.signals import (
     rms,
     signed_max,
     sliding_mean,
-    to_distance,
 )
 from railval.simulation import SectionRun
 from railval.units import factor
@@ -99,6 +99,7 @@ def characteristic_values(
     profile: Profile | None = None,
     context: str = "",
     window: slice | None = None,
+    traces: list[tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> list[float]:
     """:func:`characteristic_value` of several signals of one section, sampled alike.
 
@@ -117,6 +118,10 @@ def characteristic_values(
         The samples of the section proper: each signal is filtered whole (margins
         before and after the section included, so that the filters' edge transients
         fall there) and reduced over ``window`` only. Default: all samples.
+    traces
+        When given, receives per pair the processed signal as it was evaluated
+        ``(distance from the window's start [m], values in the quantity's unit)``: after
+        the filter and, where the quantity has one, the sliding mean (for the report).
 
     Returns
     -------
@@ -140,7 +145,13 @@ def characteristic_values(
             filtered[i] = row
     return [
         _reduce(
-            y[window], sample_rate, speed_m_s, quantity, percentile_method, context or quantity.id
+            y[window],
+            sample_rate,
+            speed_m_s,
+            quantity,
+            percentile_method,
+            context or quantity.id,
+            traces,
         )
         for (quantity, _), y in zip(signals, filtered, strict=True)
     ]
@@ -175,19 +186,23 @@ def _reduce(
     quantity: Quantity,
     percentile_method: str,
     where: str,
+    traces: list[tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> float:
-    """A filtered signal's sliding mean (where the quantity has one), statistic and unit."""
+    """A filtered signal's sliding mean (where the quantity has one), statistic and unit;
+    the processed signal appended to ``traces`` (distance [m], quantity's unit)."""
     scale = factor(quantity.signal_unit, quantity.unit)
+    distance = speed_m_s * (np.arange(y.size) / sample_rate)  # to_distance, from 0
     if quantity.sliding_mean is not None:
-        t = np.arange(y.size) / sample_rate
-        _, y = sliding_mean(
-            to_distance(t, speed_m_s),
+        distance, y = sliding_mean(
+            distance,
             y,
             quantity.sliding_mean.window_m.value,
             quantity.sliding_mean.step_m.value,
         )
         if y.size == 0:
             raise InputError(f"{where}: section shorter than the sliding-mean window")
+    if traces is not None:
+        traces.append((distance, scale * y))
     return scale * _statistic(y, quantity, percentile_method)
 
 
@@ -206,16 +221,56 @@ def _statistic(y: np.ndarray, quantity: Quantity, percentile_method: str) -> flo
 SectionValues = tuple[list[dict[str, object]], list[str]]
 
 
+@dataclass(frozen=True)
+class Trace:
+    """A signal over the section proper as processing saw it, for display.
+
+    Attributes
+    ----------
+    x
+        Time from the section start [s] (a signal as recorded) or distance from it [m]
+        (a processed signal).
+    y
+        Values, in the quantity's unit.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+
+
+@dataclass
+class SectionTraces:
+    """What :func:`section_values` saw of one section, for the report.
+
+    Attributes
+    ----------
+    signals
+        Signal id -> (unit, simulated, measured) over the section proper against time,
+        in the unit of the first quantity that uses the signal.
+    processed
+        (quantity id, signal id) -> (simulated, measured) after filter and sliding mean,
+        against distance: what the statistic was taken of.
+    """
+
+    signals: dict[str, tuple[str, Trace, Trace]] = field(default_factory=dict)
+    processed: dict[tuple[str, str], tuple[Trace, Trace]] = field(default_factory=dict)
+
+
 def section_values(
-    case: Case, section: Section, run: SectionRun, frame: pd.DataFrame
+    case: Case,
+    section: Section,
+    run: SectionRun,
+    frame: pd.DataFrame,
+    traces: SectionTraces | None = None,
 ) -> SectionValues:
     """One section's rows of the table (simulated and measured through the same chains)
     and the warnings its processing raised (the standard compliance warnings), for
     :func:`assemble`: each section on its own, so that a run can process its sections as
-    they arrive from the executor (:mod:`railval.pipeline`)."""
+    they arrive from the executor (:mod:`railval.pipeline`). ``traces``, when given,
+    receives the signals as processed (:class:`SectionTraces`)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", StandardComplianceWarning)
-        rows = _section_rows(case, section, run, frame)
+        rows = _section_rows(case, section, run, frame, traces)
     for w in caught:  # anything else is no standard-compliance finding: raised again
         if not issubclass(w.category, StandardComplianceWarning):
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
@@ -237,7 +292,11 @@ def assemble(case: Case, values: Mapping[str, SectionValues]) -> tuple[pd.DataFr
 
 
 def _section_rows(
-    case: Case, section: Section, run: SectionRun, frame: pd.DataFrame
+    case: Case,
+    section: Section,
+    run: SectionRun,
+    frame: pd.DataFrame,
+    traces: SectionTraces | None = None,
 ) -> list[dict[str, object]]:
     rows: list[dict[str, object]] = []
     profile = case.profile
@@ -277,12 +336,15 @@ def _section_rows(
         meas_signals.append((q, measured_by_key[(qid, sid)][extent_m]))
         keys.append((qid, sid, q.unit))
     common = dict(percentile_method=profile.design.percentile_method.value, profile=profile)
+    sim_traces: list[tuple[np.ndarray, np.ndarray]] | None = [] if traces is not None else None
+    meas_traces: list[tuple[np.ndarray, np.ndarray]] | None = [] if traces is not None else None
     simulated = characteristic_values(
         sim_signals,
         case.output_rate_hz,
         section.speed,
         context=f"section {section.id}, simulated signals",
         window=window_s,
+        traces=sim_traces,
         **common,
     )
     measured_values = characteristic_values(
@@ -291,8 +353,20 @@ def _section_rows(
         section.speed,
         context=f"section {section.id}, measured signals",
         window=window_m,
+        traces=meas_traces,
         **common,
     )
+    if traces is not None and sim_traces is not None and meas_traces is not None:
+        t_sim, t_meas = run.time[extent_s][window_s], t_m[extent_m][window_m]
+        for i, (qid, sid, unit) in enumerate(keys):
+            scale = factor(profile.quantities[qid].signal_unit, unit)
+            if sid not in traces.signals:
+                traces.signals[sid] = (
+                    unit,
+                    Trace(t_sim, scale * sim_signals[i][1][window_s]),
+                    Trace(t_meas, scale * meas_signals[i][1][window_m]),
+                )
+            traces.processed[(qid, sid)] = (Trace(*sim_traces[i]), Trace(*meas_traces[i]))
     for (qid, sid, unit), s_value, m_value in zip(keys, simulated, measured_values, strict=True):
         rows.append(
             {

@@ -25,7 +25,8 @@ from typing import Any
 import pandas as pd
 
 from railval.case import Case, CaseCheck, CaseError, check_case, load_case, read_measured
-from railval.characteristic import SectionValues, assemble, section_values
+from railval.characteristic import SectionTraces, SectionValues, assemble, section_values
+from railval.display import section_display
 from railval.errors import InputError, SimulationError
 from railval.execution import Executor, SectionOutcome, make_executor
 from railval.method2 import Method2Result, score
@@ -53,6 +54,8 @@ class RunResult:
     settings: RunSettings = field(default_factory=RunSettings)
     failed_sections: dict[str, str] = field(default_factory=dict)  # id -> reason
     executor: str = ""
+    # section id -> the report's plot data (railval.display), built while processing
+    display: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 def fmu_description(fmu_path: Path) -> Any:
@@ -154,6 +157,7 @@ def run_case(
     )
     sections = {s.id: s for s in case.sections}
     values: dict[str, SectionValues] = {}
+    display: dict[str, dict[str, Any]] = {}
     processing_s = 0.0
 
     def process(run: SectionRun) -> None:
@@ -162,7 +166,11 @@ def run_case(
         nonlocal processing_s
         began = time.perf_counter()
         section = sections[run.section]
-        values[run.section] = section_values(case, section, run, read_measured(case, section))
+        traces = SectionTraces()
+        values[run.section] = section_values(
+            case, section, run, read_measured(case, section), traces
+        )
+        display[run.section] = section_display(traces)
         processing_s += time.perf_counter() - began
 
     began = time.perf_counter()
@@ -207,6 +215,7 @@ def run_case(
         settings=settings,
         failed_sections=failed,
         executor=executor.name,
+        display=display,
     )
 
 

@@ -23,6 +23,7 @@ from railval.cli import evidence as evidence_commands
 from railval.cli import fmu as fmu_commands
 from railval.cli.channels import channels
 from railval.cli.common import CONTEXT, VERBOSITY, ExitCode, console, internal_error
+from railval.cli.diagnose import diagnose
 from railval.cli.limits import limits
 from railval.cli.robustness import robustness
 
@@ -52,6 +53,7 @@ app.command("keygen")(evidence_commands.keygen)
 app.command("sign")(evidence_commands.sign)
 app.command("reproduce")(evidence_commands.reproduce)
 app.command("report")(evidence_commands.report)
+app.command("diagnose")(diagnose)
 app.command("pack")(evidence_commands.pack)
 
 

@@ -163,12 +163,23 @@ def reproduce(
 def report(
     run: Path = typer.Argument(..., help="A run folder (a BagIt bag)."),
     out: Path | None = typer.Option(
-        None, "--out", "-o", help="HTML file to write [default: the bag's own report, printed]."
+        None,
+        "--out",
+        "-o",
+        help="File to write (HTML, or PDF with --pdf) [default: the bag's own report, "
+        "printed; with --pdf RUN.pdf beside the run folder].",
+    ),
+    pdf: bool = typer.Option(
+        False,
+        "--pdf",
+        help="Print the report to PDF with headless Chromium (every quantity's diagnosis "
+        "and every section's signals), for archives that keep PDFs.",
     ),
 ) -> None:
     """Write the run's self-contained HTML report (verdict, Method 2 table and chart,
-    sections, simulated vs measured signals, robustness, provenance; no external
-    resources).
+    what drives each quantity, every section's simulated and measured signals as
+    evaluated, robustness, provenance; plots drawn in the browser, no external
+    resources), or print it to PDF.
 
     Example: railval report cases/coach-demo/runs/RUN --out report.html
     """
@@ -178,6 +189,19 @@ def report(
 
         if not (run / "data" / "provenance.json").is_file():
             raise InputError("not a railval run bag: data/provenance.json is missing", path=run)
+        if pdf:
+            import tempfile
+
+            from railval.evidence.chromium import print_report
+
+            target = out or run.with_name(run.name + ".pdf")
+            with tempfile.TemporaryDirectory(prefix="railval-report-") as tmp:
+                html = run / "data" / "outputs" / "report.html"
+                if not html.is_file():
+                    html = write_report(run / "data", Path(tmp) / "report.html")
+                print_report(html, target)
+            console.print(f"PDF written to [bold]{escape(str(target))}[/]")
+            return
         if out is None:
             console.print(str(run / "data" / "outputs" / "report.html"))
             raise typer.Exit(ExitCode.OK)

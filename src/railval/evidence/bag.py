@@ -93,7 +93,7 @@ def write_bag(
             json.dumps(json_safe(provenance), indent=2, ensure_ascii=False) + "\n",
             encoding="utf-8",
         )
-        write_report(partial, outputs / "report.html")
+        write_report(partial, outputs / "report.html", result.display or None)
         bagit.make_bag(
             str(partial),
             bag_info={

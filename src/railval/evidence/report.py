@@ -1,5 +1,7 @@
-"""The run report: one self-contained HTML file (no external resources, plots embedded
-as PNG), rendered with Jinja2 from a run's archived inputs and outputs.
+"""The run report: one self-contained HTML file (no external resources), rendered with
+Jinja2 from a run's archived inputs and outputs; its plots are drawn in the browser by
+BokehJS, inlined from the bokeh package, from the data embedded once (the sections'
+signals at display resolution, :mod:`railval.display`; the diagnosis, :mod:`railval.diagnosis`).
 
 :func:`write_report` reads a bag's payload folder (``inputs/``, ``outputs/``,
 ``provenance.json``), so it works on a run being archived and on any archived run
@@ -8,101 +10,20 @@ as PNG), rendered with Jinja2 from a run's archived inputs and outputs.
 
 from __future__ import annotations
 
-import base64
-import io
+import json
 import math
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
+from railval.display import POINTS
+from railval.errors import InputError
 from railval.io import write_text_atomic
 
 SYMBOL_LIMIT = 20.0  # largest normalised value drawn in the bar chart
-
-
-def _png(fig: Any, tight: bool = True) -> str:
-    buffer = io.BytesIO()
-    # a fixed layout for the many-axes section figures: a tight bounding box costs seconds
-    fig.savefig(buffer, format="png", dpi=60, bbox_inches="tight" if tight else None)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return base64.b64encode(buffer.getvalue()).decode("ascii")
-
-
-def _bar_chart(quantities: list[dict[str, Any]]) -> str:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    labels = [q["symbol"] for q in quantities]
-    means = [min(abs(q["normalised_mean"]), SYMBOL_LIMIT) for q in quantities]
-    stds = [min(q["normalised_std"], SYMBOL_LIMIT) for q in quantities]
-    x = np.arange(len(labels))
-    fig, ax = plt.subplots(figsize=(11, 3.8))
-    ax.bar(x - 0.2, means, 0.4, label="|mean| / limit")
-    ax.bar(x + 0.2, stds, 0.4, label="std / limit")
-    ax.axhline(1.0, color="#b00020", linewidth=1.5, label="validation limit")
-    ax.set_xticks(x, labels, rotation=30, ha="right")
-    ax.set_ylabel("normalised value [-]")
-    ax.legend(loc="upper right")
-    ax.set_title("Normalised mean and standard deviation per quantity (validated: all <= 1)")
-    return _png(fig)
-
-
-def _section_plot(sid: str, traces: dict[str, tuple[pd.Series, pd.Series | None, str]]) -> str:
-    """Each signal of a section: simulated and measured over the section proper."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    names = list(traces)
-    cols = 3
-    rows = max(1, math.ceil(len(names) / cols))
-    # shared time axes and few ticks: drawing tick labels is most of the time it takes
-    fig, axes = plt.subplots(rows, cols, figsize=(12, 2.1 * rows), squeeze=False, sharex=True)
-    for ax, name in zip(axes.flat, names, strict=False):
-        sim, meas, unit = traces[name]
-        # at most about 1500 points a line: a picture of the signals, not their data
-        # (which the bag holds)
-        sim = sim.iloc[:: max(1, len(sim) // 1500)]
-        ax.plot(sim.index, sim.to_numpy(), linewidth=0.8, label="simulated")
-        if meas is not None:
-            meas = meas.iloc[:: max(1, len(meas) // 1500)]
-            ax.plot(meas.index, meas.to_numpy(), linewidth=0.8, alpha=0.8, label="measured")
-        ax.set_title(f"{name} [{unit}]", fontsize=9)
-        ax.tick_params(labelsize=7)
-        ax.locator_params(axis="y", nbins=3)
-        ax.locator_params(axis="x", nbins=5)
-    for ax in list(axes.flat)[len(names) :]:
-        ax.set_visible(False)
-    axes.flat[0].legend(fontsize=7)
-    fig.suptitle(f"section {sid}: simulated and measured (time from the section start [s])")
-    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.06, top=0.9, hspace=0.55, wspace=0.25)
-    return _png(fig, tight=False)
-
-
-def _box_plot(table: pd.DataFrame, profile: Any) -> str | None:
-    from railval.robustness import balanced_setting, build_pool, study
-    from railval.robustness_plot import box_plots
-
-    try:
-        pool = build_pool(table, profile)
-        if min(pool.sizes, default=0) < 1:
-            return None
-        result = study(table, profile, [balanced_setting(pool)], name="run", samples=20_000)
-    except Exception:  # the study needs a usable pool; the report goes on without it
-        return None
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="railval-report-") as tmp:
-        path = box_plots([result], Path(tmp) / "box.png")
-        return base64.b64encode(path.read_bytes()).decode("ascii")
 
 
 def _fixed(x: float | None, decimals: int) -> str:
@@ -119,10 +40,6 @@ def _normalised(x: float | None) -> str:
     return display_normalised(x)
 
 
-def _drawn(x: float | None) -> float:
-    return SYMBOL_LIMIT if x is None else float(x)
-
-
 def _archived_case(inputs: Path) -> Any:
     """The case of an archived run's inputs (its case.toml names the bag's FMU and
     profile), or ``None`` where it cannot be read (the report then shows no signals)."""
@@ -135,44 +52,82 @@ def _archived_case(inputs: Path) -> Any:
         return None
 
 
-def _section_plots(case: Any, outputs: Path) -> list[dict[str, Any]]:
-    """Each section's simulated and measured signals over the section proper, read as the
-    run read them (the case's signal rules; measured files or recordings)."""
-    from railval.case import read_measured_data
-
-    plots: list[dict[str, Any]] = []
-    if case is None:
-        return plots
-    for section in case.sections:
-        sim_file = outputs / "simulated" / f"{section.id}.parquet"
-        if not sim_file.is_file():
-            continue
-        duration = section.duration_s
-        simulated = pd.read_parquet(sim_file)
-        data = read_measured_data(case, section)
-        measured = data.frame if not data.problems else pd.DataFrame()
-        signals = {sid: case.signals[sid] for ids in case.quantities.values() for sid in ids}
-        outputs_of = {c: simulated[c].to_numpy() for c in simulated.columns}
-        proper = (simulated.index >= -1e-9) & (simulated.index <= duration + 1e-9)
-        traces = {}
-        for sid, spec in signals.items():
-            sim = pd.Series(spec.simulated(outputs_of), index=simulated.index)[proper]
-            meas = None
-            if spec.measured_column in measured.columns:
-                column = measured[spec.measured_column]
-                inside = (column.index >= -1e-9) & (column.index <= duration + 1e-9)
-                meas = column[inside]
-            traces[sid] = (sim, meas, spec.fmu_unit)
-        plots.append(
-            {"id": section.id, "zone": section.zone, "png": _section_plot(section.id, traces)}
-        )
-    return plots
+def _bokeh_js() -> str:
+    """BokehJS and its plotting API, inlined from the installed bokeh package (the
+    version the lockfile pins), so that the report needs no network."""
+    js = resources.files("bokeh").joinpath("server", "static", "js")
+    return "\n".join(
+        js.joinpath(name).read_text("utf-8") for name in ("bokeh.min.js", "bokeh-api.min.js")
+    )
 
 
-def render_report(root: Path) -> str:
-    """The report's HTML for a bag's payload folder ``root`` (a run's ``data/``)."""
+def _json_for_script(data: Any) -> str:
+    """JSON safe inside ``<script>``: no ``</`` or ``<!--`` that would end it."""
+    text = json.dumps(data, separators=(",", ":"), allow_nan=False)
+    return text.replace("</", "<\\/").replace("<!--", "<\\!--")
+
+
+def _finite(x: Any) -> float | None:
+    return float(x) if x is not None and math.isfinite(float(x)) else None
+
+
+def _boxes(table: pd.DataFrame, profile: Any, method2: dict[str, Any]) -> dict[str, Any] | None:
+    """Box-plot statistics of the normalised values over balanced selections of 3
+    sections per zone (all of them up to 20,000, else a sample), or ``None``."""
+    from railval.robustness import balanced_setting, build_pool, run_setting
+
+    try:
+        pool = build_pool(table, profile)
+        if min(pool.sizes, default=0) < 1:
+            return None
+        setting = run_setting(pool, balanced_setting(pool), samples=20_000, exact_limit=20_000)
+    except Exception:  # the study needs a usable pool; the report goes on without it
+        return None
+    symbols = {q["quantity"]: q["symbol"] for q in method2["quantities"]}
+    rows = []
+    for qid, stats in setting.box.items():
+        row: dict[str, Any] = {"symbol": symbols.get(qid, qid)}
+        for stat, b in stats.items():
+            row[stat] = {
+                k: _finite(getattr(b, k)) or 0.0
+                for k in ("q1", "median", "q3", "whisker_low", "whisker_high")
+            }
+        rows.append(row)
+    per_zone = "/".join(str(v) for v in setting.per_zone.values())
+    label = (
+        f"{setting.evaluated:,} "
+        + ("selections" if setting.exact else "sampled selections")
+        + f" of {per_zone} sections per zone"
+    )
+    return {"label": label, "quantities": rows}
+
+
+def _chain(q: Any) -> tuple[str, str]:
+    """How a quantity's signal is evaluated, in words: (sliding mean, statistic)."""
+    sm = q.sliding_mean
+    sliding = f"a {sm.window_m.value:g} m sliding mean" if sm is not None else ""
+    stat = q.statistic
+    if stat.kind.value == "rms":
+        statistic = "rms"
+    elif stat.kind.value == "percentile":
+        statistic = f"{stat.percentiles.value[0]:g} % percentile"
+    else:
+        lo, hi = stat.percentiles.value
+        statistic = f"the larger of the {lo:g} % and {hi:g} % percentiles"
+    return sliding, statistic
+
+
+def render_report(root: Path, display: Mapping[str, dict[str, Any]] | None = None) -> str:
+    """The report's HTML for a bag's payload folder ``root`` (a run's ``data/``).
+
+    ``display``: each section's plot data (:func:`railval.display.section_display`) as the run
+    built it while processing; when ``None`` it is built again from the bag's simulated
+    signals and the case's measured data (:func:`railval.display.display_from_bag`).
+    """
     from jinja2 import Environment, select_autoescape
 
+    from railval.diagnosis import diagnose
+    from railval.display import display_from_bag
     from railval.evidence.archive import ArchivedRun, BagFiles
 
     with BagFiles(root) as files:
@@ -182,15 +137,20 @@ def render_report(root: Path) -> str:
     profile = run.profile()
     case = _archived_case(inputs)
     failed = record.get("failed_sections", {})
+    missing: list[str] = []
+    if display is None:
+        display, missing = display_from_bag(case, outputs) if case is not None else ({}, [])
     quantities = []
     for q in method2["quantities"]:
         decimals = max(0, 2 - math.floor(math.log10(q["limit_std"]))) if q["limit_std"] else 3
         quantities.append(
             {
+                "quantity": q["quantity"],
                 "label": q["symbol"]
                 if q["unit"] in ("", "-", "1")
                 else f"{q['symbol']} [{q['unit']}]",
                 "symbol": q["symbol"],
+                "unit": q["unit"],
                 "n": q["n"],
                 "mean": _fixed(q["mean"], decimals),
                 "std": _fixed(q["std"], decimals),
@@ -210,18 +170,10 @@ def render_report(root: Path) -> str:
                 "status": q["limit_status"],
             }
         )
-    bar_png = _bar_chart(
-        [
-            {
-                "symbol": q["symbol"],
-                # not finite (stored as null): drawn at the chart's top, as failing
-                "normalised_mean": _drawn(q["normalised_mean_raw"]),
-                "normalised_std": _drawn(q["normalised_std_raw"]),
-            }
-            for q in quantities
-        ]
-    )
-    plots = _section_plots(case, outputs)
+    try:
+        diagnosis = [d.as_dict() for d in diagnose(table, profile)]
+    except InputError:
+        diagnosis = []
     robust = run.robustness
     lines = [
         f"{100 * r['share_validated']:.1f} % of the {r['combinations']:,} selections of "
@@ -229,13 +181,55 @@ def render_report(root: Path) -> str:
         + (" (all enumerated)" if r["exact"] else f" ({r['evaluated']:,} sampled)")
         for r in robust
     ]
+    sections = [] if case is None else case.sections
     zones = []
-    section_zones = {} if case is None else {s.id: s.zone for s in case.sections}
+    section_zones = {s.id: s.zone for s in sections}
     for zone in sorted(set(section_zones.values())):
         ids = [i for i, z in section_zones.items() if z == zone]
         zones.append(
             {"zone": int(zone), "sections": len(ids), "failed": sum(i in failed for i in ids)}
         )
+    missing_of = dict(m.split(": ", 1) for m in missing)
+    values = {
+        f"{r.section}|{r.quantity}|{r.signal}": [_finite(r.simulated), _finite(r.measured)]
+        for r in table.itertuples(index=False)
+    }
+    chains = {}
+    for qid in (q["quantity"] for q in quantities):
+        if qid in profile.quantities:
+            sliding, statistic = _chain(profile.quantities[qid])
+            chains[qid] = {"sliding_mean": sliding, "statistic": statistic}
+    data = {
+        "cap": SYMBOL_LIMIT,
+        "quantities": [
+            {
+                "quantity": q["quantity"],
+                "symbol": q["symbol"],
+                "label": q["label"],
+                "unit": q["unit"],
+                "normalised_mean": q["normalised_mean_raw"],
+                "normalised_std": q["normalised_std_raw"],
+                **chains.get(q["quantity"], {"sliding_mean": "", "statistic": ""}),
+            }
+            for q in quantities
+        ],
+        "sections": [
+            {
+                "id": s.id,
+                "zone": int(s.zone),
+                "speed_kmh": round(s.speed * 3.6, 1),
+                "length_m": round(s.length_m, 1),
+                "failed": failed.get(s.id),
+                "missing": missing_of.get(s.id),
+            }
+            for s in sections
+        ],
+        "quantity_signals": {} if case is None else dict(case.quantities),
+        "values": values,
+        "display": dict(display),
+        "diagnosis": diagnosis,
+        "boxes": _boxes(table, profile, method2) if lines else None,
+    }
     env = Environment(autoescape=select_autoescape(default=True, default_for_string=True))
     template = env.from_string(
         resources.files("railval.templates").joinpath("report.html.j2").read_text("utf-8")
@@ -244,6 +238,15 @@ def render_report(root: Path) -> str:
         profile.quantities[q].symbol
         for q in record.get("provisional_limits", [])
         if q in profile.quantities
+    ]
+    influence = [
+        {
+            "symbol": d["symbol"],
+            "normalised_mean": _normalised(d["normalised_mean"]),
+            "normalised_std": _normalised(d["normalised_std"]),
+            "top": d["influence"][:3],
+        }
+        for d in diagnosis
     ]
     return template.render(
         record=record,
@@ -261,17 +264,22 @@ def render_report(root: Path) -> str:
         verdict_class=record["verdict"].replace(" ", "-"),
         relaxed=method2.get("relaxed_design_rules") or [],
         quantities=quantities,
-        bar_png=bar_png,
         zones=zones,
         findings=[f for f in method2.get("findings", []) if f["severity"] != "notice"],
-        sections=plots,
         robustness=lines,
-        box_png=_box_plot(table, profile) if lines else None,
         failed=failed,
+        missing=missing,
+        influence=influence,
+        points=POINTS,
+        bokeh_js=_bokeh_js(),
+        report_js=resources.files("railval.templates").joinpath("report.js").read_text("utf-8"),
+        data_json=_json_for_script(data),
     )
 
 
-def write_report(root: Path, out: Path) -> Path:
+def write_report(
+    root: Path, out: Path, display: Mapping[str, dict[str, Any]] | None = None
+) -> Path:
     """Render the report of the payload folder ``root`` into ``out`` (atomically)."""
-    write_text_atomic(render_report(root), out)
+    write_text_atomic(render_report(root, display), out)
     return out

@@ -1,0 +1,243 @@
+"""Diagnosis: what drives each quantity's Method 2 score.
+
+Per quantity, from the characteristic values (the rows :func:`railval.method2.score`
+scores: the quantity's zones, finite values):
+
+- the **set of differences** simulation - measurement per section and signal (the
+  seeds' chart), with simulated and measured values;
+- **breakdowns** by zone and by signal: each group's mean and standard deviation of the
+  differences, normalised by the quantity's limits as Method 2 normalises the whole;
+- the **influence of each section**: the normalised mean and standard deviation with
+  that section's values left out, exactly (closed form, below), sorted by the larger of
+  the two changes, so that a failing or marginal quantity points to the sections to
+  examine first.
+
+Leave-one-out in closed form: with the n differences d (scaled by the same power of two
+as :func:`~railval.method2.score.limit_scale`), mean m and deviations e = d - m, leaving
+out the m_k values K of one section gives n' = n - m_k,
+
+    mean' = m - S_K / n',   SS' = (Σ e² - Σ_K e²) - S_K² / n',   S_K = Σ_K e,
+
+and std' = sqrt(SS' / (n' - ddof)) (``design.std_ddof``). Deviations from the mean keep
+it exact where sums of squares of large values would cancel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from railval.method2.score import limit_scale
+from railval.profile import Profile, Quantity
+
+
+@dataclass(frozen=True)
+class Difference:
+    """One row of the set of differences (values in the quantity's unit)."""
+
+    section: str
+    zone: int
+    signal: str
+    simulated: float
+    measured: float
+    difference: float
+
+
+@dataclass(frozen=True)
+class Group:
+    """The differences of one zone or one signal: count, mean, std (quantity's unit) and
+    both normalised by the quantity's limits (NaN where too few for a std)."""
+
+    key: str
+    n: int
+    mean: float
+    std: float
+    normalised_mean: float
+    normalised_std: float
+
+
+@dataclass(frozen=True)
+class Influence:
+    """A quantity's normalised mean and std with one section's values left out, and the
+    change from the values with every section (negative: the section raises it)."""
+
+    section: str
+    zone: int
+    values: int
+    normalised_mean: float
+    normalised_std: float
+    change_mean: float
+    change_std: float
+
+    @property
+    def change(self) -> float:
+        """The larger magnitude of the two changes (the ranking key)."""
+        return max(abs(self.change_mean), abs(self.change_std))
+
+
+@dataclass(frozen=True)
+class QuantityDiagnosis:
+    """Everything :func:`diagnose` says about one quantity."""
+
+    quantity: str
+    symbol: str
+    unit: str
+    limit_mean: float
+    limit_std: float
+    n: int
+    normalised_mean: float
+    normalised_std: float
+    differences: tuple[Difference, ...]
+    by_zone: tuple[Group, ...]
+    by_signal: tuple[Group, ...]
+    influence: tuple[Influence, ...]  # sorted: largest change first
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-able (non-finite numbers as ``None``)."""
+        return _finite(asdict(self))
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
+
+
+def _stats(scaled: np.ndarray, ddof: int) -> tuple[float, float]:
+    n = scaled.size
+    with np.errstate(all="ignore"):
+        mean = float(np.mean(scaled)) if n else math.nan
+        std = float(np.std(scaled, ddof=ddof)) if n > ddof else math.nan
+    return mean, std
+
+
+def _group(key: str, scaled: np.ndarray, scale: float, q: Quantity, ddof: int) -> Group:
+    mean, std = _stats(scaled, ddof)
+    return Group(
+        key,
+        int(scaled.size),
+        mean * scale,
+        std * scale,
+        abs(mean) * (scale / q.limit_mean.value),
+        std * (scale / q.limit_std.value),
+    )
+
+
+def leave_one_out(
+    scaled: np.ndarray, groups: np.ndarray, ddof: int
+) -> dict[Any, tuple[float, float]]:
+    """Mean and standard deviation of ``scaled`` without each group's values, in closed
+    form (module docstring): group label -> (mean, std); NaN where fewer than
+    ``ddof + 1`` values remain."""
+    n = scaled.size
+    out: dict[Any, tuple[float, float]] = {}
+    if n == 0:
+        return out
+    with np.errstate(all="ignore"):
+        m = float(np.mean(scaled))
+        e = scaled - m
+        total = float(np.sum(e * e))
+        for label in dict.fromkeys(groups.tolist()):
+            member = groups == label
+            left = n - int(member.sum())
+            if left <= 0:
+                out[label] = (math.nan, math.nan)
+                continue
+            s_k = float(np.sum(e[member]))
+            q_k = float(np.sum(e[member] ** 2))
+            mean = m - s_k / left
+            ss = max(0.0, (total - q_k) - s_k * s_k / left)
+            std = math.sqrt(ss / (left - ddof)) if left > ddof else math.nan
+            out[label] = (mean, std)
+    return out
+
+
+def diagnose_quantity(q: Quantity, rows: pd.DataFrame, profile: Profile) -> QuantityDiagnosis:
+    """:class:`QuantityDiagnosis` of one quantity from its rows of the table."""
+    ddof = int(profile.design.std_ddof.value)
+    rows = rows[rows["zone"].isin(list(q.zones.value))]
+    rows = rows[np.isfinite(rows["simulated"]) & np.isfinite(rows["measured"])]
+    with np.errstate(all="ignore"):
+        differences = (rows["simulated"] - rows["measured"]).to_numpy(dtype=float)
+    scale = limit_scale(q.limit_std.value)
+    with np.errstate(all="ignore"):
+        scaled = differences / scale
+    mean, std = _stats(scaled, ddof)
+    nm = abs(mean) * (scale / q.limit_mean.value)
+    ns = std * (scale / q.limit_std.value)
+    sections = rows["section"].astype(str).to_numpy()
+    zones = rows["zone"].astype(int).to_numpy()
+    signals = rows["signal"].astype(str).to_numpy()
+    zone_of = dict(zip(sections.tolist(), zones.tolist(), strict=True))
+    influence = []
+    for sid, (m_k, s_k) in leave_one_out(scaled, sections, ddof).items():
+        nm_k = abs(m_k) * (scale / q.limit_mean.value)
+        ns_k = s_k * (scale / q.limit_std.value)
+        influence.append(
+            Influence(
+                sid,
+                int(zone_of[sid]),
+                int((sections == sid).sum()),
+                nm_k,
+                ns_k,
+                nm_k - nm,
+                ns_k - ns,
+            )
+        )
+    # NaN changes (too few values left) sort last
+    influence.sort(key=lambda i: -i.change if math.isfinite(i.change) else math.inf)
+    return QuantityDiagnosis(
+        quantity=q.id,
+        symbol=q.symbol,
+        unit=q.unit,
+        limit_mean=float(q.limit_mean.value),
+        limit_std=float(q.limit_std.value),
+        n=int(differences.size),
+        normalised_mean=nm,
+        normalised_std=ns,
+        differences=tuple(
+            Difference(s, int(z), g, float(a), float(b), float(d))
+            for s, z, g, a, b, d in zip(
+                sections,
+                zones,
+                signals,
+                rows["simulated"].to_numpy(dtype=float),
+                rows["measured"].to_numpy(dtype=float),
+                differences,
+                strict=True,
+            )
+        ),
+        by_zone=tuple(
+            _group(str(z), scaled[zones == z], scale, q, ddof) for z in sorted(set(zones.tolist()))
+        ),
+        by_signal=tuple(
+            _group(g, scaled[signals == g], scale, q, ddof) for g in dict.fromkeys(signals.tolist())
+        ),
+        influence=tuple(influence),
+    )
+
+
+def diagnose(table: pd.DataFrame, profile: Profile) -> list[QuantityDiagnosis]:
+    """Every quantity of the table that the profile defines, in the profile's order.
+
+    Raises
+    ------
+    InputError
+        The table lacks a column Method 2 needs (as :func:`railval.method2.score`).
+    """
+    from railval.method2.design import _check_table
+
+    rows = _check_table(table, profile)
+    return [
+        diagnose_quantity(q, rows[rows["quantity"] == qid], profile)
+        for qid, q in profile.quantities.items()
+        if (rows["quantity"] == qid).any()
+    ]
