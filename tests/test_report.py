@@ -140,6 +140,10 @@ def test_leave_one_out_equals_brute_force_score(nominal_run: SharedRun) -> None:
     for d in found:
         full = {s.quantity: s for s in score(table, profile).quantities}[d.quantity]
         assert d.normalised_mean == pytest.approx(full.normalised_mean, rel=1e-12)
+        assert (d.mean, d.std) == (
+            pytest.approx(full.mean, rel=1e-12),
+            pytest.approx(full.std, rel=1e-12),
+        )
         assert d.normalised_std == pytest.approx(full.normalised_std, rel=1e-12)
         assert len(d.influence) == table["section"].nunique()
         for i in d.influence:

@@ -89,6 +89,8 @@ class QuantityDiagnosis:
     limit_mean: float
     limit_std: float
     n: int
+    mean: float  # of the differences, quantity's unit
+    std: float
     normalised_mean: float
     normalised_std: float
     differences: tuple[Difference, ...]
@@ -201,6 +203,8 @@ def diagnose_quantity(q: Quantity, rows: pd.DataFrame, profile: Profile) -> Quan
         limit_mean=float(q.limit_mean.value),
         limit_std=float(q.limit_std.value),
         n=int(differences.size),
+        mean=mean * scale,
+        std=std * scale,
         normalised_mean=nm,
         normalised_std=ns,
         differences=tuple(

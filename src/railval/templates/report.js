@@ -204,12 +204,20 @@
                    { size: 8, marker: ["circle", "square", "triangle", "diamond"][i % 4], fill_color: SIGNAL_COLOURS[i % 6],
                      line_color: SIGNAL_COLOURS[i % 6], legend_label: sig });
     });
-    const mean = d.by_zone.length ? d.differences.reduce(function (a, r) { return a + r.difference; }, 0) / d.differences.length : null;
-    span(diff, mean, "#222", "solid");
-    span(diff, d.limit_mean, LIMIT, "dashed");
-    span(diff, -d.limit_mean, LIMIT, "dashed");
+    const mean = d.mean;
+    if (mean !== null && mean !== undefined && order.length) {
+      diff.line(order, order.map(function () { return mean; }), { line_color: "#222", line_width: 1.5, legend_label: "mean" });
+      [1, -1].forEach(function (sign, i) {
+        const opts = { line_color: LIMIT, line_dash: "dashed", line_width: 1.2 };
+        if (i === 0) { opts.legend_label = "± limit of the mean"; }
+        diff.line(order, order.map(function () { return sign * d.limit_mean; }), opts);
+      });
+    }
     diff.xaxis.major_label_orientation = 0.8;
     diff.legend.location = "top_left";
+    diff.legend.orientation = "horizontal";
+    diff.legend.background_fill_alpha = 0.7;
+    diff.legend.click_policy = "hide";
     const sc = figure({ height: 320, title: "Simulated against measured characteristic values" + unit,
                         x_axis_label: "measured" + unit, y_axis_label: "simulated" + unit, sizing_mode: "fixed", width: 420 });
     const all = d.differences.map(function (r) { return r.measured; }).concat(d.differences.map(function (r) { return r.simulated; }));
