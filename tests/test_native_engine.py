@@ -266,3 +266,126 @@ def test_precompiled_loop_is_the_one_the_runs_use(
         with Fmu(built_fmus[version], interface=interface, engine="native") as fmu:
             fmu.simulate(inputs, stop_time=1.0, output_interval=1e-2)
         assert len(loop.signatures) == 1, loop.signatures
+
+
+# ---- C1 (cubic Hermite) input interpolation -------------------------------------------
+
+
+def test_cubic_inputs_are_scipys_pchip_and_keep_a_discontinuity() -> None:
+    """railval's Hermite evaluation with its PCHIP slopes equals scipy's own
+    PchipInterpolator between samples; at a repeated time stamp the input still jumps."""
+    from scipy.interpolate import PchipInterpolator
+
+    from railval.fmu.native_engine import input_at
+
+    rng = np.random.default_rng(11)
+    t = np.cumsum(rng.uniform(0.01, 0.05, 40))
+    y = rng.normal(size=t.size).cumsum()
+    reference = PchipInterpolator(t, y)
+    for at in rng.uniform(t[0], t[-1], 200):
+        assert input_at(t, y, float(at), "cubic") == pytest.approx(float(reference(at)), abs=1e-12)
+    # monotone data stay monotone and within the samples (no overshoot)
+    step = np.array([0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
+    ts = np.arange(step.size, dtype=float)
+    fine = [input_at(ts, step, x, "cubic") for x in np.linspace(0, 5, 501)]
+    assert min(fine) >= 0.0 and max(fine) <= 1.0 and np.all(np.diff(fine) >= -1e-15)
+    # a jump at a repeated time stamp: left and right of it, the two sides' values
+    tj = np.array([0.0, 1.0, 1.0, 2.0])
+    yj = np.array([0.0, 1.0, 5.0, 6.0])
+    assert input_at(tj, yj, 0.999999, "cubic") == pytest.approx(1.0, abs=1e-5)
+    assert input_at(tj, yj, 1.5, "cubic") == pytest.approx(5.5, abs=1e-12)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_cubic_inputs_through_model_exchange_are_the_lag_of_the_pchip_interpolant(
+    lag16_fmus: dict[str, Path], version: str
+) -> None:
+    """A 2 Hz sine sampled at 25 Hz through the lag: each interpolation's output is the
+    lag of its own interpolant (scipy's PchipInterpolator or numpy's interp, integrated
+    by scipy at rtol 1e-10); the two differ by far more than the solver's error; and the
+    C1 one is closer to the lag of the sine itself (the piecewise-linear interpolant cuts
+    the sine's arcs). A ramp (samples on a line) is exact with both."""
+    from scipy.integrate import solve_ivp
+    from scipy.interpolate import PchipInterpolator
+
+    t = np.arange(0.0, 5.0 + 1e-9, 0.04)
+    u = np.sin(2 * np.pi * 2.0 * t)
+    sine = pd.DataFrame({"u1": u}, index=t)
+    ramp = pd.DataFrame({"u1": 3.0 * t}, index=t)
+    interpolants = {"linear": lambda x: np.interp(x, t, u), "cubic": PchipInterpolator(t, u)}
+    outputs = {}
+    with Fmu(lag16_fmus[version], interface="ModelExchange", engine="native") as fmu:
+        for how, interpolant in interpolants.items():
+            s = fmu.simulate(
+                sine, stop_time=5.0, output_interval=5e-3, outputs=["y1"], input_interpolation=how
+            ).signals
+            grid = s.index.to_numpy()
+            reference = solve_ivp(
+                lambda x, y, f=interpolant: (f(x) - y) / TAU,
+                (0.0, 5.0),
+                [0.0],
+                t_eval=grid,
+                rtol=1e-10,
+                atol=1e-12,
+                max_step=0.01,
+            ).y[0]
+            assert np.abs(s["y1"].to_numpy() - reference).max() < 3e-4, how  # rtol 1e-6
+            outputs[how] = s["y1"].to_numpy()
+            r = fmu.simulate(
+                ramp, stop_time=3.0, output_interval=5e-3, outputs=["y1"], input_interpolation=how
+            ).signals
+            assert np.abs(r["y1"] - lag_ramp(r.index.to_numpy(), 3.0)).max() < 1e-4, how
+    assert np.abs(outputs["cubic"] - outputs["linear"]).max() > 3e-3
+    exact = lag_sine(grid, 1.0, 2.0)
+    errors = {h: float(np.abs(o - exact).max()) for h, o in outputs.items()}
+    assert errors["cubic"] * 3 <= errors["linear"], errors
+
+
+def test_cubic_inputs_are_refused_by_engine_fmpy_and_by_the_case_check(
+    lag16_fmus: dict[str, Path], cases: dict[str, Path]
+) -> None:
+    from case_helpers import copy_of
+    from railval.case import check_case, load_case
+
+    t = np.linspace(0.0, 1.0, 11)
+    with Fmu(lag16_fmus["fmi2"], interface="ModelExchange", engine="fmpy") as fmu:
+        with pytest.raises(FmuError, match="needs engine native"):
+            fmu.simulate(
+                pd.DataFrame({"u1": t}, index=t), stop_time=1.0, input_interpolation="cubic"
+            )
+    with copy_of(cases["nominal"], "cubic-fmpy") as folder:
+        toml = folder / "case.toml"
+        text = toml.read_text().replace(
+            "[simulation]\n", '[simulation]\ninput_interpolation = "cubic"\n'
+        )
+        toml.write_text(text.replace('engine = "native"', 'engine = "fmpy"'))
+        case = load_case(folder)
+        assert case.input_interpolation == "cubic" and case.engine == "fmpy"
+        problems = check_case(case).problems
+        assert any("simulation.input_interpolation" in p for p in problems), problems
+
+
+def test_a_run_with_cubic_inputs_records_them(cases: dict[str, Path]) -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from case_helpers import copy_of, outputs
+    from railval.cli import app
+
+    with copy_of(cases["nominal"], "cubic-run") as folder:
+        toml = folder / "case.toml"
+        toml.write_text(
+            toml.read_text().replace(
+                "[simulation]\n", '[simulation]\ninput_interpolation = "cubic"\n'
+            )
+        )
+        result = CliRunner().invoke(app, ["run", str(folder), "--workers", "2"])
+        assert result.exit_code in (0, 1), result.output
+        (run,) = list((folder / "runs").iterdir())
+        provenance = json.loads((run / "data" / "provenance.json").read_text())
+        assert provenance["fmu"]["solver"]["input_interpolation"].startswith("cubic")
+        assert (
+            'input_interpolation = "cubic"' in (run / "data" / "inputs" / "case.toml").read_text()
+        )
+        assert (outputs(run) / "characteristic_values.parquet").is_file()

@@ -56,12 +56,18 @@ class SectionRun:
 
 
 def simulate_section(
-    case: Case, section: Section, fmu: Any, track: pd.DataFrame | None = None
+    case: Case,
+    section: Section,
+    fmu: Any,
+    track: pd.DataFrame | None = None,
+    *,
+    input_interpolation: str | None = None,
 ) -> SectionRun:
     """Simulate one section (lead-in and lead-out included) with an open
     :class:`railval.fmu.Fmu`, time from the section start; ``track`` (distance-indexed,
     as :func:`read_track` gives it) when already read, else it is read from the case
-    folder.
+    folder. ``input_interpolation`` (default the case's ``[simulation]
+    input_interpolation``): of the track inputs between samples, ``linear`` or ``cubic``.
 
     Raises
     ------
@@ -91,6 +97,7 @@ def simulate_section(
         stop_time=float(inputs.index[-1]),
         output_interval=1.0 / case.output_rate_hz,
         outputs=case.fmu_outputs(),
+        input_interpolation=input_interpolation or case.input_interpolation,
     )
     wall = time.perf_counter() - began
     signals = result.signals

@@ -67,6 +67,11 @@ def check_case(case: Case, fmu: FmuDescription | None = None) -> CaseCheck:
             + "; railval writes its run folders only into a real runs/ folder inside the "
             "case folder: remove it"
         )
+    if case.input_interpolation == "cubic" and case.engine == "fmpy":
+        result.problems.append(
+            'case.toml: simulation.input_interpolation = "cubic" needs engine native '
+            '(fmu.engine = "fmpy" interpolates inputs linearly)'
+        )
     for qid in case.quantities:
         result.add(
             compliance.sampling_rate(

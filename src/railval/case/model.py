@@ -148,6 +148,8 @@ class Case:
     speed_parameter: str = "speed"
     profile_ref: str = ""  # as written in case.toml: a shipped name or a file in the case
     lead_out_m: float = 0.0  # simulated beyond the section end, a filter margin [m]
+    # the track inputs between samples: "linear" (FMPy's) or "cubic" (C1, engine native)
+    input_interpolation: str = "linear"
     recordings: Mapping[str, RecordingSpec] = field(default_factory=dict)
     resample_hz: float | None = None  # [measured] resample_hz: explicit resampling [Hz]
 

@@ -68,6 +68,7 @@ CASE_SCHEMA: dict[str, dict[str, Key]] = {
         "lead_in_m": Key(float, 150.0, minimum=0.0),
         "lead_out_m": Key(float, 0.0, minimum=0.0),
         "output_rate_hz": Key(float, 200.0, positive=True),
+        "input_interpolation": Key(str, "linear", choices=("linear", "cubic")),
     },
     "measured": {"resample_hz": Key(float, None, positive=True)},
     "recordings": {},  # recording name -> RECORDING_SCHEMA
@@ -175,6 +176,7 @@ def load_case(root: str | Path, *, profile_file: Path | None = None) -> Case:
         lead_in_m=t["simulation"]["lead_in_m"],
         lead_out_m=t["simulation"]["lead_out_m"],
         output_rate_hz=t["simulation"]["output_rate_hz"],
+        input_interpolation=t["simulation"]["input_interpolation"],
         resample_hz=t["measured"]["resample_hz"],
         recordings=recordings,
         wheelsets=wheelsets,

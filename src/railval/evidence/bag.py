@@ -300,7 +300,7 @@ def _provenance(
             "engine_requested": case.engine,
             "engine_used": result.engine_used,
             "options": record["fmu_options"],
-            "solver": _solver_settings(),
+            "solver": _solver_settings(case.input_interpolation),
         },
         "profile": {
             "id": case.profile.id,
@@ -325,7 +325,7 @@ def _provenance(
     }
 
 
-def _solver_settings() -> dict[str, Any]:
+def _solver_settings(input_interpolation: str = "linear") -> dict[str, Any]:
     from railval.fmu.engine import RunSpec
     from railval.fmu.native_engine import ME_SOLVER_OPTIONS
 
@@ -336,6 +336,12 @@ def _solver_settings() -> dict[str, Any]:
         "absolute_tolerance": spec["absolute_tolerance"].default,
         "cvode_options": dict(ME_SOLVER_OPTIONS),
         "co_simulation": "the FMU's own solver, one doStep per output interval",
+        "input_interpolation": input_interpolation
+        + (
+            " (monotone cubic Hermite through the samples, PCHIP slopes: C1)"
+            if input_interpolation == "cubic"
+            else " between samples"
+        ),
     }
 
 

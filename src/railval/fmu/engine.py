@@ -52,6 +52,9 @@ class RunSpec:
     communication_step
         Co-Simulation communication step [s] (engine ``native``; default the output
         interval, which it must divide).
+    input_interpolation
+        ``linear`` between samples (FMPy's), or ``cubic``: a monotone cubic Hermite
+        through the samples (PCHIP slopes, C1; engine ``native`` only).
     """
 
     start_time: float
@@ -66,6 +69,7 @@ class RunSpec:
     absolute_tolerance: float | None = None
     max_step: float | None = None
     communication_step: float | None = None
+    input_interpolation: str = "linear"
 
 
 @dataclass(frozen=True)

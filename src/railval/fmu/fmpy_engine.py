@@ -107,6 +107,12 @@ class FmpyEngine(Engine):
         self.instantiate()
 
     def run(self, spec: RunSpec) -> RawResult:
+        if spec.input_interpolation != "linear":
+            raise FmuError(
+                f"input_interpolation {spec.input_interpolation!r} needs engine native "
+                "(FMPy interpolates inputs linearly)",
+                path=self.package.path,
+            )
         self._prepare()
         self._used = True
         last_time = [spec.start_time]

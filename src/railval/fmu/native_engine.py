@@ -168,7 +168,8 @@ class NativeEngine(FmpyEngine):
         names = self._kernel_inputs(spec)
         times = spec.input_time if spec.input_time is not None and names else np.empty(0)
         ns, nu = times.size, len(names)
-        t_off, v_off, _, length = nk.buffer_layout(ns, nu)
+        cubic = spec.input_interpolation == "cubic"
+        t_off, v_off, _, length = nk.buffer_layout(ns, nu, cubic)
         buf = np.zeros(length)
         h = buf[: nk.HEADER].view(np.int64)
         if nu:
@@ -176,6 +177,12 @@ class NativeEngine(FmpyEngine):
             buf[v_off : v_off + ns * nu] = np.column_stack(
                 [spec.input_values[n] for n in names]
             ).ravel()
+            if cubic:
+                m_off = v_off + ns * nu
+                buf[m_off : m_off + ns * nu] = np.column_stack(
+                    [input_slopes(times, spec.input_values[n]) for n in names]
+                ).ravel()
+        h[nk.H_CUBIC] = int(cubic)
         vr = np.array([self._vrs[n] for n in names] or [0], dtype=np.uint32)
         h[nk.H_COMP] = self._component()
         h[nk.H_NX] = self._nx
@@ -245,7 +252,7 @@ class NativeEngine(FmpyEngine):
         values = [
             held(spec.input_time, spec.input_values[n], t)
             if n in spec.discrete_inputs
-            else float(np.interp(t, spec.input_time, spec.input_values[n]))
+            else input_at(spec.input_time, spec.input_values[n], t, spec.input_interpolation)
             for n in names
         ]
         vrs = [self._vrs[n] for n in names]
@@ -618,6 +625,43 @@ class NativeEngine(FmpyEngine):
             if y:
                 sd.N_VDestroy(y)
             sd.SUNContext_Free(byref(ctx))
+
+
+def input_slopes(times: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Slopes of a monotone cubic Hermite (PCHIP, Fritsch-Carlson) through the samples,
+    segment by segment between repeated time stamps (a discontinuity stays one); with
+    the samples' values they make the C1 interpolant of ``input_interpolation = "cubic"``
+    (no overshoot between samples, exact on straight pieces)."""
+    from scipy.interpolate import PchipInterpolator
+
+    slopes = np.zeros(times.size)
+    values = np.asarray(values, dtype=float)
+    for lo, hi in _segments(times) if times.size > 1 else []:
+        t, y = times[lo : hi + 1], values[lo : hi + 1]
+        slopes[lo : hi + 1] = PchipInterpolator(t, y).derivative()(t)
+    return slopes
+
+
+def input_at(times: np.ndarray, values: np.ndarray, t: float, interpolation: str) -> float:
+    """One continuous input at ``t``, as the kernels interpolate it (outside events the
+    kernels set it; here: initialisation and event instants)."""
+    if interpolation != "cubic" or times.size < 2:
+        return float(np.interp(t, times, values))
+    k = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2))
+    t0, t1 = float(times[k]), float(times[k + 1])
+    if not t1 > t0:
+        return float(values[k + 1])
+    slopes = input_slopes(times, values)
+    s = min(max((t - t0) / (t1 - t0), 0.0), 1.0)
+    s2, s3 = s * s, s * s * s
+    a0 = 2.0 * s3 - 3.0 * s2 + 1.0
+    dt = t1 - t0
+    return float(
+        a0 * values[k]
+        + (1.0 - a0) * values[k + 1]
+        + (s3 - 2.0 * s2 + s) * dt * slopes[k]
+        + (s3 - s2) * dt * slopes[k + 1]
+    )
 
 
 def _default_max_step(spec: RunSpec) -> float:

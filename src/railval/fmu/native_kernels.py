@@ -11,7 +11,8 @@ the low bits. FMI status codes come back as 32-bit ``int``.
 
 Shared buffer (``float64`` array; the first ``HEADER`` slots are read as ``int64``)::
 
-    header | input times [ns] | input values [ns x nu] | interpolated inputs [nu]
+    header | input times [ns] | input values [ns x nu] | (cubic: slopes [ns x nu])
+           | interpolated inputs [nu]
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from railval.fmu import sundials
 F_ERR_TIME = 12  # float64 slot: time of the failure
 H_FMI3 = 13  # 1 for FMI 3.0
 H_ND = 14  # the last H_ND of the H_NU inputs are discrete: held (zero-order hold)
+H_CUBIC = 15  # 1: continuous inputs as cubic Hermite through the samples (slopes given)
 H_FN = 16  # function addresses start here
 (
     FN_SET_TIME,
@@ -94,11 +96,13 @@ FUNCTION_NAMES = {
 }
 
 
-def buffer_layout(n_samples: int, n_inputs: int) -> tuple[int, int, int, int]:
-    """Offsets of input times, values and scratch, and the buffer length."""
+def buffer_layout(n_samples: int, n_inputs: int, cubic: bool = False) -> tuple[int, int, int, int]:
+    """Offsets of input times, values and scratch, and the buffer length; with
+    ``cubic`` the inputs' slopes at the samples follow the values (``values + n_samples
+    * n_inputs``)."""
     times = HEADER
     values = times + n_samples
-    scratch = values + n_samples * n_inputs
+    scratch = values + n_samples * n_inputs * (2 if cubic else 1)
     return times, values, scratch, scratch + max(n_inputs, 1)
 
 
@@ -235,12 +239,14 @@ def _terminate_requested(h, flags):  # type: ignore[no-untyped-def]
 
 @njit(inline="always", cache=True)
 def _interpolate(h, f, t):  # type: ignore[no-untyped-def]
-    """Inputs at time t, linear within the current segment [H_LO, H_HI]; their address."""
+    """Inputs at time t within the current segment [H_LO, H_HI], linear or (H_CUBIC) cubic
+    Hermite with the given slopes; their address."""
     ns = h[H_NS]
     nu = h[H_NU]
+    cubic = h[H_CUBIC]
     tb = HEADER
     vb = tb + ns
-    ub = vb + ns * nu
+    ub = vb + ns * nu * (1 + cubic)
     lo = h[H_LO]
     hi = h[H_HI]
     k = min(max(h[H_CURSOR], lo), hi - 1)
@@ -257,8 +263,27 @@ def _interpolate(h, f, t):  # type: ignore[no-untyped-def]
         w0 = min(max((t1 - t) / (t1 - t0), 0.0), 1.0)  # no extrapolation
     w1 = 1.0 - w0
     nc = nu - h[H_ND]
-    for j in range(nc):
-        f[ub + j] = w0 * f[vb + k * nu + j] + w1 * f[vb + (k + 1) * nu + j]
+    if cubic:
+        # Hermite basis on s = w1 in [0, 1]: values and slopes at both samples (C1)
+        mb = vb + ns * nu
+        dt = t1 - t0
+        s = w1
+        s2 = s * s
+        s3 = s2 * s
+        a0 = 2.0 * s3 - 3.0 * s2 + 1.0
+        a1 = 1.0 - a0
+        b0 = (s3 - 2.0 * s2 + s) * dt
+        b1 = (s3 - s2) * dt
+        for j in range(nc):
+            f[ub + j] = (
+                a0 * f[vb + k * nu + j]
+                + a1 * f[vb + (k + 1) * nu + j]
+                + b0 * f[mb + k * nu + j]
+                + b1 * f[mb + (k + 1) * nu + j]
+            )
+    else:
+        for j in range(nc):
+            f[ub + j] = w0 * f[vb + k * nu + j] + w1 * f[vb + (k + 1) * nu + j]
     if nc < nu:
         # discrete inputs: the last sample at or before t (within FMPy's isclose tolerance,
         # so that a communication point a few ulps before a sample takes that sample)
@@ -297,7 +322,7 @@ _SIG = types.intc(types.float64, types.voidptr, types.voidptr, types.voidptr)
 @njit(inline="always", cache=True)
 def _views(user):  # type: ignore[no-untyped-def]
     h = carray(user, HEADER, dtype=np.int64)
-    n = HEADER + h[H_NS] * (1 + h[H_NU]) + max(h[H_NU], 1)
+    n = HEADER + h[H_NS] * (1 + h[H_NU] * (1 + h[H_CUBIC])) + max(h[H_NU], 1)
     return h, carray(user, n, dtype=np.float64)
 
 

@@ -317,6 +317,7 @@ class Fmu:
         absolute_tolerance: float | None = None,
         max_step: float | None = None,
         communication_step: float | None = None,
+        input_interpolation: str = "linear",
         strict: bool = True,
     ) -> SimulationResult:
         """Run the FMU once.
@@ -347,6 +348,9 @@ class Fmu:
         communication_step
             Co-Simulation communication step [s] (engine ``native``; must divide
             ``output_interval``; default ``output_interval``).
+        input_interpolation
+            ``linear`` (default; FMPy's) or ``cubic``: continuous inputs as a monotone
+            cubic Hermite through the samples (C1; engine ``native`` only).
         strict
             An FMU that ends the run before ``stop_time`` (terminateSimulation) is a
             :class:`SimulationError`; with ``False`` the samples up to that time are
@@ -421,6 +425,7 @@ class Fmu:
             absolute_tolerance=absolute_tolerance,
             max_step=max_step,
             communication_step=communication_step,
+            input_interpolation=input_interpolation,
         )
         warnings += self._discrete_input_warnings(spec)
         raw = self._run(spec)
