@@ -111,6 +111,7 @@ RECIPE_SCHEMA: dict[str, dict[str, Key]] = {
         "lead_in_m": Key(float, minimum=0.0),
         "lead_out_m": Key(float, 0.0, minimum=0.0),
         "output_rate_hz": Key(float, positive=True),
+        "input_interpolation": Key(str, "linear", choices=("linear", "cubic")),
         "irregularity": Key(str, "low", choices=tuple(LEVELS)),
         "measured_as": Key(str, "sections", choices=("sections", "recording")),
     },
@@ -243,6 +244,7 @@ def _case_toml(recipe: dict[str, Any], fmu_rel: str, recipe_text: str) -> str:
         f"lead_in_m = {float(r['lead_in_m'])!r}",
         f"lead_out_m = {float(r['lead_out_m'])!r}",
         f"output_rate_hz = {float(r['output_rate_hz'])!r}",
+        f'input_interpolation = "{r.get("input_interpolation", "linear")}"',
         "",
         *(
             [
