@@ -130,11 +130,14 @@ def test_report_is_self_contained(nominal_run: SharedRun) -> None:
     html = (outputs(nominal_run.run) / "report.html").read_text()
     assert "verdict: validated" in html and 'id="method2"' in html
     assert "Synthetic measurements" in html and "Provisional validation limits" in html
-    # no external resource: every src/href is inline data or an anchor
-    for attribute in re.findall(r'(?:src|href)\s*=\s*"([^"]*)"', html):
+    # no external resource in the page's markup (the inlined BokehJS holds URLs it would
+    # load only for features the report does not use; the Chromium test records every
+    # request the page makes): every src/href outside scripts is inline data or an anchor
+    markup = re.sub(r"<script[^>]*>.*?</script>", "", html, flags=re.S)
+    for attribute in re.findall(r'(?:src|href)\s*=\s*"([^"]*)"', markup):
         assert attribute.startswith(("data:", "#")), attribute
-    assert not re.search(r"url\(\s*['\"]?https?:", html)
-    assert "<link" not in html
+    assert not re.search(r"url\(\s*['\"]?https?:", markup)
+    assert "<link" not in markup
     assert not re.search(r"""<script[^>]+src\s*=""", html)  # scripts inline only
     assert 'id="report-data"' in html and "Bokeh.Plotting" in html  # data and library inline
 

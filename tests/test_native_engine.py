@@ -356,7 +356,7 @@ def test_cubic_inputs_are_refused_by_engine_fmpy_and_by_the_case_check(
     with copy_of(cases["nominal"], "cubic-fmpy") as folder:
         toml = folder / "case.toml"
         text = toml.read_text().replace(
-            "[simulation]\n", '[simulation]\ninput_interpolation = "cubic"\n'
+            'input_interpolation = "linear"', 'input_interpolation = "cubic"'
         )
         toml.write_text(text.replace('engine = "native"', 'engine = "fmpy"'))
         case = load_case(folder)
@@ -377,7 +377,7 @@ def test_a_run_with_cubic_inputs_records_them(cases: dict[str, Path]) -> None:
         toml = folder / "case.toml"
         toml.write_text(
             toml.read_text().replace(
-                "[simulation]\n", '[simulation]\ninput_interpolation = "cubic"\n'
+                'input_interpolation = "linear"', 'input_interpolation = "cubic"'
             )
         )
         result = CliRunner().invoke(app, ["run", str(folder), "--workers", "2"])

@@ -113,8 +113,8 @@ def test_crafted_run_with_one_value_of_1e229_is_flagged_everywhere(
 
     original = pipeline.section_values
 
-    def crafted(case, section, run, frame):  # type: ignore[no-untyped-def]
-        rows, messages = original(case, section, run, frame)
+    def crafted(case, section, run, frame, traces=None):  # type: ignore[no-untyped-def]
+        rows, messages = original(case, section, run, frame, traces)
         if section.id == rows[0]["section"] and section.zone == 3:
             for row in rows:
                 if row["quantity"] == "y_q_max":

@@ -313,6 +313,9 @@ def test_report_loads_without_console_errors_and_draws_the_chosen_section(
         assert page.evaluate(f"{INK}('box-plot')")[1] > 1000
         shot = page.screenshot(tmp_path / "report.png")
         assert page.errors() == []
+        # offline: the page requested nothing but itself (and inline data)
+        requested = page.requests()
+        assert requested and all(u.startswith(("file:", "data:")) for u in requested), requested
     assert shot.stat().st_size > 50_000
 
 

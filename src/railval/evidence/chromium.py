@@ -170,7 +170,7 @@ class Browser:
             "sessionId"
         ]
         page = Page(self, session)
-        for domain in ("Runtime.enable", "Log.enable", "Page.enable"):
+        for domain in ("Runtime.enable", "Log.enable", "Page.enable", "Network.enable"):
             self.send(domain, session=session)
         self.send(
             "Emulation.setDeviceMetricsOverride",
@@ -235,6 +235,15 @@ class Page:
                 entry = params["entry"]
                 found.append(f"{entry.get('text')} ({entry.get('url', '')})")
         return found
+
+    def requests(self) -> list[str]:
+        """The URL of every request the page made so far (the page itself included)."""
+        return [
+            event["params"]["request"]["url"]
+            for event in self.browser.events
+            if event.get("sessionId") == self.session
+            and event.get("method") == "Network.requestWillBeSent"
+        ]
 
     def screenshot(self, path: Path, full_page: bool = True) -> Path:
         """A PNG of the page (whole length by default)."""
