@@ -10,8 +10,9 @@
    wall is start-up (imports) and printing.
 3. With ``--pool``, the same for the seeds' 100-section coach DE/CH pool
    (``build/bench-executors/coach-de-ch``, synthesised once), with the physical floor of
-   the simulation: the sections' summed FMU time divided by the workers. The pool runs
-   ``--repeat // 2`` times.
+   the simulation: the sections' summed FMU time divided by the workers. With
+   ``--cubic`` the pool also as a copy with ``input_interpolation = "cubic"`` (the
+   recipe's truth stays linear: a timing, not a validation).
 
 Start-up depends on compiled bytecode: ``uv sync`` compiles the environment
 (``[tool.uv] compile-bytecode``); railval's own modules, installed editable, are
@@ -101,6 +102,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--pool", action="store_true", help="also the 100-section pool")
+    parser.add_argument("--cubic", action="store_true", help="also the pool, C1 inputs")
     args = parser.parse_args()
     BUILD.mkdir(parents=True, exist_ok=True)
     compiled = "PYTHONDONTWRITEBYTECODE" not in os.environ
@@ -114,10 +116,22 @@ def main() -> None:
 
             synthesize_case(ROOT / "cases" / "recipes" / "coach-de-ch.toml", POOL, force=True)
         cases.append(("coach-de-ch", POOL))
+        if args.cubic:
+            cubic = POOL.with_name("coach-de-ch-cubic")  # same depth: the FMU path holds
+            shutil.rmtree(cubic, ignore_errors=True)
+            shutil.copytree(POOL, cubic, ignore=shutil.ignore_patterns("runs"))
+            toml = cubic / "case.toml"
+            text = toml.read_text()
+            head, sep, tail = text.partition("[wheelsets]")
+            head = head.replace('input_interpolation = "linear"\n', "").replace(
+                "[simulation]\n", '[simulation]\ninput_interpolation = "cubic"\n', 1
+            )
+            toml.write_text(head + sep + tail)
+            cases.append(("coach-de-ch, cubic inputs", cubic))
     console = Console(width=150)
     for name, folder in cases:
         shutil.rmtree(folder / "runs", ignore_errors=True)
-        repeat = args.repeat if name == "coach-demo" else max(1, args.repeat // 2)
+        repeat = args.repeat
         wall(["run", str(folder)])  # warm-up: numba's cache, the FMU unpacked once
         full, bare = [], []
         for _ in range(repeat):

@@ -158,8 +158,9 @@ def test_leave_one_out_equals_brute_force_score(nominal_run: SharedRun) -> None:
 
 
 def test_leave_one_out_is_exact_at_large_magnitudes_and_with_few_values() -> None:
-    """Differences of 1e12 ± 1: sums of squares would cancel, deviations do not; with
-    one value left there is no std (NaN), not a number made up."""
+    """Differences of 1e12 ± 1, and one section 1e10 (or 1e229) off the rest: the rest's
+    mean and std to rounding; with one value left there is no std (NaN), not a number
+    made up."""
     from railval.diagnosis import leave_one_out
 
     d = 1e12 + np.array([1.0, -1.0, 2.0, 0.5, -0.25, 3.0])
@@ -168,7 +169,22 @@ def test_leave_one_out_is_exact_at_large_magnitudes_and_with_few_values() -> Non
     for g in "abcd":
         rest = d[groups != g]
         assert out[g][0] == pytest.approx(rest.mean(), rel=1e-15)
-        assert out[g][1] == pytest.approx(np.std(rest - 1e12, ddof=1), rel=1e-9)
+        # values of 1e12 carry 1.2e-4 of rounding each: the std of the rest to 1e-8
+        assert out[g][1] == pytest.approx(np.std(rest - 1e12, ddof=1), rel=1e-8)
+    # one section dominating (the case a diagnosis is for): the rest's statistics keep
+    # their digits (an update formula from the sums over all would lose them)
+    rng = np.random.default_rng(5)
+    d = rng.normal(size=31)
+    d = np.append(d, 1e10)
+    groups = np.array([f"s{i // 2}" for i in range(31)] + ["far"])
+    out = leave_one_out(d, groups, ddof=1)
+    assert out["far"][0] == pytest.approx(np.mean(d[:-1]), rel=1e-13)
+    assert out["far"][1] == pytest.approx(np.std(d[:-1], ddof=1), rel=1e-13)
+    # 1e229: its own removal leaves finite values; any other's, an overflow (as score())
+    d[-1] = 1e229
+    out = leave_one_out(d, groups, ddof=1)
+    assert out["far"][1] == pytest.approx(np.std(d[:-1], ddof=1), rel=1e-13)
+    assert not math.isfinite(out["s0"][1])
     two = leave_one_out(np.array([1.0, 2.0]), np.array(["x", "y"]), ddof=1)
     assert two["x"][0] == 2.0 and math.isnan(two["x"][1])
     assert math.isnan(leave_one_out(np.array([5.0]), np.array(["x"]), ddof=1)["x"][0])

@@ -8,18 +8,17 @@ scores: the quantity's zones, finite values):
 - **breakdowns** by zone and by signal: each group's mean and standard deviation of the
   differences, normalised by the quantity's limits as Method 2 normalises the whole;
 - the **influence of each section**: the normalised mean and standard deviation with
-  that section's values left out, exactly (closed form, below), sorted by the larger of
+  that section's values left out, exactly (below), sorted by the larger of
   the two changes, so that a failing or marginal quantity points to the sections to
   examine first.
 
-Leave-one-out in closed form: with the n differences d (scaled by the same power of two
-as :func:`~railval.method2.score.limit_scale`), mean m and deviations e = d - m, leaving
-out the m_k values K of one section gives n' = n - m_k,
-
-    mean' = m - S_K / n',   SS' = (Σ e² - Σ_K e²) - S_K² / n',   S_K = Σ_K e,
-
-and std' = sqrt(SS' / (n' - ddof)) (``design.std_ddof``). Deviations from the mean keep
-it exact where sums of squares of large values would cancel.
+Leave-one-out: the update formula (with the n differences d, mean m, deviations
+e = d - m and S_K = Σ_K e over the m_K values of one section K, n' = n - m_K:
+mean' = m - S_K / n', SS' = (Σ e² - Σ_K e²) - S_K² / n') is exact in exact arithmetic
+but not in floating point when one section dominates (see :func:`leave_one_out`), so
+each section's mean and std are computed from the remaining values directly, in the
+same scaled units and with the same ``design.std_ddof`` as Method 2. Nothing is run
+again.
 """
 
 from __future__ import annotations
@@ -136,29 +135,21 @@ def _group(key: str, scaled: np.ndarray, scale: float, q: Quantity, ddof: int) -
 def leave_one_out(
     scaled: np.ndarray, groups: np.ndarray, ddof: int
 ) -> dict[Any, tuple[float, float]]:
-    """Mean and standard deviation of ``scaled`` without each group's values, in closed
-    form (module docstring): group label -> (mean, std); NaN where fewer than
-    ``ddof + 1`` values remain."""
-    n = scaled.size
+    """Mean and standard deviation of ``scaled`` without each group's values: group
+    label -> (mean, std); NaN where fewer than ``ddof + 1`` values remain.
+
+    Each from the remaining values themselves (two passes: their mean, then the
+    deviations from it), as :func:`railval.method2.score` computes the whole, not by the
+    update formula (module docstring), which loses every digit of the rest when one
+    section's differences dominate, the very case a diagnosis is for: with one
+    difference of 1e10 among differences of order 1, the sum of squares of all is 1e20
+    to 16 digits, and the rest's (about 30) is lost in subtracting. n values and G
+    sections cost n G operations: nothing next to a run.
+    """
     out: dict[Any, tuple[float, float]] = {}
-    if n == 0:
-        return out
-    with np.errstate(all="ignore"):
-        m = float(np.mean(scaled))
-        e = scaled - m
-        total = float(np.sum(e * e))
-        for label in dict.fromkeys(groups.tolist()):
-            member = groups == label
-            left = n - int(member.sum())
-            if left <= 0:
-                out[label] = (math.nan, math.nan)
-                continue
-            s_k = float(np.sum(e[member]))
-            q_k = float(np.sum(e[member] ** 2))
-            mean = m - s_k / left
-            ss = max(0.0, (total - q_k) - s_k * s_k / left)
-            std = math.sqrt(ss / (left - ddof)) if left > ddof else math.nan
-            out[label] = (mean, std)
+    for label in dict.fromkeys(groups.tolist()):
+        rest = scaled[groups != label]
+        out[label] = _stats(rest, ddof) if rest.size else (math.nan, math.nan)
     return out
 
 

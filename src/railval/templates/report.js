@@ -126,6 +126,7 @@
       return Promise.resolve();
     }
     const q = quantityOf(state.quantity);
+    if (!q) { state.allSignals = true; }  // no quantity scored: every signal as recorded
     const signals = state.allSignals ? Object.keys(shown.signals) : DATA.quantity_signals[state.quantity] || [];
     note.textContent = "Section " + sec.id + ", zone " + sec.zone + ", " + sec.speed_kmh + " km/h, " +
       sec.length_m + " m. Left: the signals over the section as recorded and simulated (time from the section start). " +
