@@ -273,7 +273,7 @@ class Page:
         return base64.b64decode(printed["data"])
 
 
-def print_report(html: Path, out: Path, timeout: float = 120.0) -> Path:
+def print_report(html: Path, out: Path, timeout: float = 900.0) -> Path:
     """``html`` (a railval report) printed to the PDF ``out`` once its plots are drawn
     (atomically; the page in print mode: every quantity's diagnosis, every section)."""
     from railval.io import atomic_path

@@ -12,6 +12,7 @@
   const TOOLS = "pan,box_zoom,wheel_zoom,reset,save";
   const GAP = -32768;
   const state = { section: null, quantity: null, zone: "all", allSignals: false, diag: null };
+  const PRINT = new URLSearchParams(location.hash.replace(/^#/, "")).get("print") === "1";
 
   function decode(t) {
     if (!t) { return null; }
@@ -38,8 +39,13 @@
   }
 
   function figure(attrs) {
-    return plt.figure(Object.assign({ tools: TOOLS, height: 230, sizing_mode: "stretch_width",
-                                      toolbar_location: "above" }, attrs));
+    // print mode: fixed sizes, no toolbar (many plots on one page: no layout listens
+    // to the page's size)
+    const base = PRINT ? { tools: "", height: 200, width: 480, sizing_mode: "fixed", toolbar_location: null }
+      : { tools: TOOLS, height: 230, sizing_mode: "stretch_width", toolbar_location: "above" };
+    const merged = Object.assign({}, base, attrs);
+    if (PRINT) { merged.sizing_mode = "fixed"; merged.width = merged.width > 480 ? merged.width : 480; delete merged.tools; merged.toolbar_location = null; }
+    return plt.figure(merged);
   }
 
   function lines(p, sim, meas, suffixSim, suffixMeas) {
@@ -129,7 +135,8 @@
     if (!q) { state.allSignals = true; }  // no quantity scored: every signal as recorded
     const signals = state.allSignals ? Object.keys(shown.signals) : DATA.quantity_signals[state.quantity] || [];
     note.textContent = "Section " + sec.id + ", zone " + sec.zone + ", " + sec.speed_kmh + " km/h, " +
-      sec.length_m + " m. Left: the signals over the section as recorded and simulated (time from the section start). " +
+      sec.length_m + " m. Simulated: dark blue, solid; measured: orange, dashed. " +
+      (state.allSignals ? "The signals over the section (time from the section start). " : "Left: the signals over the section (time from the section start). ") +
       (state.allSignals ? "" : "Right: as " + q.symbol + " evaluates them (after filter" + (q.sliding_mean ? " and " + q.sliding_mean : "") +
       ", against distance), the characteristic values as horizontal lines (" + q.statistic + ").");
     const rows = [];
@@ -161,8 +168,9 @@
       document.body.dataset.drawnSection = sec.id;
       return Promise.resolve();
     }
-    const grid = state.allSignals ? plt.gridplot(rows.map(function (r) { return r[0]; }), { ncols: 2, sizing_mode: "stretch_width" })
-      : plt.gridplot(rows, { sizing_mode: "stretch_width" });
+    const mode = PRINT ? { toolbar_location: null } : { sizing_mode: "stretch_width" };
+    const grid = state.allSignals ? plt.gridplot(rows.map(function (r) { return r[0]; }), Object.assign({ ncols: 2 }, mode))
+      : plt.gridplot(rows, mode);
     return show(el, grid).then(function () { document.body.dataset.drawnSection = sec.id; });
   }
 
@@ -286,13 +294,49 @@
   }
 
   // ---- print mode (#print=1): every quantity's diagnosis and every section -----------
+  // A drawn section becomes pictures of its canvases and its Bokeh view is removed:
+  // hundreds of live views make each further one slower (the layout of all of them).
+  function freeze(el) {
+    const canvases = [];
+    const walk = function (node) {
+      if (node.tagName === "CANVAS") { canvases.push(node); }
+      if (node.shadowRoot) { walk(node.shadowRoot); }
+      Array.from(node.children || []).forEach(walk);
+    };
+    walk(el);
+    // a plot's layers (primary, overlays) share a parent: composed into one picture
+    const groups = new Map();
+    canvases.filter(function (c) { return c.width > 50 && c.height > 50; }).forEach(function (c) {
+      const key = c.parentNode;
+      if (!groups.has(key)) { groups.set(key, []); }
+      groups.get(key).push(c);
+    });
+    const pictures = Array.from(groups.values()).map(function (layers) {
+      const out = document.createElement("canvas");
+      out.width = layers[0].width; out.height = layers[0].height;
+      const ctx = out.getContext("2d");
+      ctx.fillStyle = "#fff"; ctx.fillRect(0, 0, out.width, out.height);
+      layers.forEach(function (layer) { ctx.drawImage(layer, 0, 0); });
+      const img = document.createElement("img");
+      img.src = out.toDataURL("image/png");
+      img.style.width = (out.width / (window.devicePixelRatio || 1)) + "px";
+      return img;
+    });
+    const views = Bokeh.index ? Object.values(Bokeh.index) : [];
+    views.forEach(function (v) { if (el.contains(v.el) || (v.el && v.el.parentNode === el)) { v.remove(); } });
+    el.innerHTML = "";
+    el.classList.add("frozen");
+    pictures.forEach(function (img) { el.appendChild(img); });
+  }
+
   function printAll() {
     document.body.classList.add("print-mode");
     const diagEl = document.getElementById("diagnosis-print");
     const secEl = document.getElementById("section-print");
     let chain = Promise.resolve();
+    const pause = function () { return new Promise(function (r) { setTimeout(r, 0); }); };
     DATA.diagnosis.forEach(function (d) {
-      chain = chain.then(function () {
+      chain = chain.then(pause).then(function () {
         const box = document.createElement("div");
         box.className = "print-block";
         box.innerHTML = "<h3>" + d.symbol + "</h3><p class='note'></p><div class='p-diff'></div>" +
@@ -302,14 +346,18 @@
         return drawDiagnosisInto(d.quantity, box);
       });
     });
+    // a task of its own per block: the browser lays out and paints between them
     DATA.sections.forEach(function (sec) {
-      chain = chain.then(function () {
+      chain = chain.then(pause).then(function () {
         const box = document.createElement("div");
         box.className = "print-block";
         box.innerHTML = "<h3>Section " + sec.id + "</h3><p class='note'></p><div class='p-sec'></div>";
         secEl.appendChild(box);
         state.section = sec.id; state.allSignals = true;
-        return drawSectionInto(box.querySelector(".p-sec"), box.querySelector(".note"));
+        const target = box.querySelector(".p-sec");
+        return drawSectionInto(target, box.querySelector(".note")).then(function () {
+          return freeze(target);
+        });
       });
     });
     return chain;
