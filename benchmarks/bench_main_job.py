@@ -36,22 +36,11 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from timing import demo_copy
+
 ROOT = Path(__file__).parents[1]
 BUILD = ROOT / "build" / "bench-main-job"
 POOL = ROOT / "build" / "bench-executors" / "coach-de-ch"
-
-
-def demo_copy() -> Path:
-    target = BUILD / "coach-demo"
-    if target.exists():
-        shutil.rmtree(target)
-    shutil.copytree(ROOT / "cases" / "coach-demo", target, ignore=shutil.ignore_patterns("runs"))
-    toml = target / "case.toml"
-    fmu = (ROOT / "fmus" / "RailCoach" / "fmi2").as_posix()
-    toml.write_text(
-        toml.read_text().replace('path = "../../fmus/RailCoach/fmi2"', f'path = "{fmu}"')
-    )
-    return target
 
 
 def wall(args: list[str]) -> float:
@@ -109,7 +98,7 @@ def main() -> None:
     state = "bytecode: environment compiled by uv; railval's own modules " + (
         "cached by Python" if compiled else "compiled at each start (PYTHONDONTWRITEBYTECODE)"
     )
-    cases = [("coach-demo", demo_copy())]
+    cases = [("coach-demo", demo_copy(BUILD / "coach-demo"))]
     if args.pool:
         if not (POOL / "case.toml").is_file():
             from railval.synth import synthesize_case

@@ -32,23 +32,15 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from timing import demo_copy
+
 ROOT = Path(__file__).parents[1]
 BUILD = ROOT / "build" / "bench-report"
 POOL = ROOT / "build" / "bench-executors" / "coach-de-ch"
 
 
 def demo_case() -> Path:
-    """A copy of cases/coach-demo whose FMU path points at the repository's sources."""
-    target = BUILD / "coach-demo"
-    if target.exists():
-        shutil.rmtree(target)
-    shutil.copytree(ROOT / "cases" / "coach-demo", target, ignore=shutil.ignore_patterns("runs"))
-    toml = target / "case.toml"
-    fmu = (ROOT / "fmus" / "RailCoach" / "fmi2").as_posix()
-    toml.write_text(
-        toml.read_text().replace('path = "../../fmus/RailCoach/fmi2"', f'path = "{fmu}"')
-    )
-    return target
+    return demo_copy(BUILD / "coach-demo")
 
 
 def pool_case() -> Path:
