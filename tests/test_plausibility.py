@@ -140,6 +140,14 @@ def test_crafted_run_with_one_value_of_1e229_is_flagged_everywhere(
         html = (outputs(run) / "report.html").read_text()
         assert "3 implausible" in html and "outside the plausible range" in html
         assert "robustness: 0.0 %" in out  # every selection holds a zone-3 outlier
+        # the diagnosis names them too, as making the quantity fail, in the terminal and
+        # the report; leaving one of them out does not hide the others
+        diag = runner.invoke(app, ["diagnose", str(run)], env={"COLUMNS": "300"})
+        assert diag.exit_code == 0, diag.output
+        text = " ".join(diag.output.split())
+        assert "(Y/Q)_max: 3 value(s) outside the plausible range" in text
+        assert "fails whatever its statistics" in text
+        assert "the quantity fails whatever its statistics" in html
 
 
 def test_measured_samples_beyond_their_plausible_range_are_input_errors(

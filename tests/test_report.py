@@ -190,6 +190,29 @@ def test_leave_one_out_is_exact_at_large_magnitudes_and_with_few_values() -> Non
     assert math.isnan(leave_one_out(np.array([5.0]), np.array(["x"]), ddof=1)["x"][0])
 
 
+def test_values_not_finite_are_left_out_and_named(nominal_run: SharedRun) -> None:
+    """As score() does: a NaN or an infinite value is left out of the statistics, and
+    the diagnosis names it (the verdict is incomplete), never computes with it."""
+    from railval.case import load_case
+    from railval.diagnosis import diagnose
+    from railval.method2 import score
+
+    profile = load_case(nominal_run.folder).profile
+    table = nominal_run.values.copy()
+    rows = table.index[table["quantity"] == "sum_y_max"]
+    table.loc[rows[0], "simulated"] = np.nan
+    table.loc[rows[1], "measured"] = -np.inf
+    (d,) = [x for x in diagnose(table, profile) if x.quantity == "sum_y_max"]
+    (s,) = [x for x in score(table, profile).quantities if x.quantity == "sum_y_max"]
+    assert d.n == s.n == len(rows) - 2
+    assert d.normalised_std == pytest.approx(s.normalised_std, rel=1e-12)
+    named = {f"{table.loc[r, 'section']} {table.loc[r, 'signal']}" for r in rows[:2]}
+    assert set(d.not_finite) == named
+    assert any("not finite, left out" in w and "incomplete" in w for w in d.warnings())
+    assert all(math.isfinite(i.normalised_std) for i in d.influence)
+    json.dumps(d.as_dict(), allow_nan=False)
+
+
 def test_breakdowns_by_zone_and_signal_equal_a_direct_computation(nominal_run: SharedRun) -> None:
     from railval.case import load_case
     from railval.diagnosis import diagnose

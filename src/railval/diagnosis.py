@@ -96,6 +96,25 @@ class QuantityDiagnosis:
     by_zone: tuple[Group, ...]
     by_signal: tuple[Group, ...]
     influence: tuple[Influence, ...]  # sorted: largest change first
+    # "section signal" of values left out as not finite (Method 2: an error, the verdict
+    # incomplete), and of values outside the plausible range (kept; the quantity fails)
+    not_finite: tuple[str, ...] = ()
+    implausible: tuple[str, ...] = ()
+
+    def warnings(self) -> list[str]:
+        """What makes these numbers other than a plain score, in words."""
+        out = []
+        if self.not_finite:
+            out.append(
+                f"{self.symbol}: {len(self.not_finite)} value(s) not finite, left out "
+                f"({', '.join(self.not_finite)}): the verdict is incomplete"
+            )
+        if self.implausible:
+            out.append(
+                f"{self.symbol}: {len(self.implausible)} value(s) outside the plausible range "
+                f"({', '.join(self.implausible)}): the quantity fails whatever its statistics"
+            )
+        return out
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-able (non-finite numbers as ``None``)."""
@@ -156,8 +175,16 @@ def leave_one_out(
 def diagnose_quantity(q: Quantity, rows: pd.DataFrame, profile: Profile) -> QuantityDiagnosis:
     """:class:`QuantityDiagnosis` of one quantity from its rows of the table."""
     ddof = int(profile.design.std_ddof.value)
+    from railval.method2.plausibility import implausible
+
     rows = rows[rows["zone"].isin(list(q.zones.value))]
-    rows = rows[np.isfinite(rows["simulated"]) & np.isfinite(rows["measured"])]
+    finite = np.isfinite(rows["simulated"]) & np.isfinite(rows["measured"])
+    not_finite = tuple(f"{r.section} {r.signal}" for r in rows[~finite].itertuples())
+    rows = rows[finite]
+    flagged = implausible(q, rows["simulated"].to_numpy()) | implausible(
+        q, rows["measured"].to_numpy()
+    )
+    implausible_rows = tuple(f"{r.section} {r.signal}" for r in rows[flagged].itertuples())
     with np.errstate(all="ignore"):
         differences = (rows["simulated"] - rows["measured"]).to_numpy(dtype=float)
     scale = limit_scale(q.limit_std.value)
@@ -217,6 +244,8 @@ def diagnose_quantity(q: Quantity, rows: pd.DataFrame, profile: Profile) -> Quan
             _group(g, scaled[signals == g], scale, q, ddof) for g in dict.fromkeys(signals.tolist())
         ),
         influence=tuple(influence),
+        not_finite=not_finite,
+        implausible=implausible_rows,
     )
 
 

@@ -117,6 +117,9 @@ def diagnose(
                     end_section=k == min(top, len(d.influence)) - 1,
                 )
         console.print(table)
+        for d in found:
+            for line in d.warnings():
+                console.print(f"[bold red]{escape(line)}[/]", highlight=False)
         console.print(
             "details of one quantity: railval diagnose RUN --quantity ID; the report shows "
             "them as charts",
@@ -130,6 +133,8 @@ def diagnose(
         f"{_n(d.normalised_std)} over {d.n} values (limits {d.limit_mean:g}, {d.limit_std:g})",
         highlight=False,
     )
+    for line in d.warnings():
+        console.print(f"[bold red]{escape(line)}[/]", highlight=False)
     unit = "" if d.unit in ("", "-", "1") else f" [{d.unit}]"
     diff = compact_table(f"set of differences{unit}")
     for column in ("section", "zone", "signal", "simulated", "measured", "difference"):

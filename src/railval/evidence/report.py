@@ -171,9 +171,10 @@ def render_report(root: Path, display: Mapping[str, dict[str, Any]] | None = Non
             }
         )
     try:
-        diagnosis = [d.as_dict() for d in diagnose(table, profile)]
+        diagnosed = diagnose(table, profile)
     except InputError:
-        diagnosis = []
+        diagnosed = []
+    diagnosis = [{**d.as_dict(), "warnings": d.warnings()} for d in diagnosed]
     robust = run.robustness
     lines = [
         f"{100 * r['share_validated']:.1f} % of the {r['combinations']:,} selections of "
@@ -245,6 +246,7 @@ def render_report(root: Path, display: Mapping[str, dict[str, Any]] | None = Non
             "normalised_mean": _normalised(d["normalised_mean"]),
             "normalised_std": _normalised(d["normalised_std"]),
             "top": d["influence"][:3],
+            "warnings": d["warnings"],
         }
         for d in diagnosis
     ]

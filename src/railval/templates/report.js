@@ -265,7 +265,9 @@
     table(part("zone-table", "p-ztab"), ["zone"].concat(head.slice(1)), groupRows(d.by_zone));
     table(part("signal-table", "p-stab"), ["signal"].concat(head.slice(1)), groupRows(d.by_signal));
     part("diagnosis-note", "note").textContent = d.symbol + ": |mean| / limit " + fmt(d.normalised_mean, 3) +
-      ", std / limit " + fmt(d.normalised_std, 3) + " over " + d.n + " values. Click a row of the influence table to see that section's signals.";
+      ", std / limit " + fmt(d.normalised_std, 3) + " over " + d.n + " values. " +
+      (d.warnings && d.warnings.length ? d.warnings.join(" ") + " " : "") +
+      "Click a row of the influence table to see that section's signals.";
     return Promise.all([show(el, diff), show(part("scatter-plot", "p-scatter"), sc),
                         show(part("influence-plot", "p-infl"), infl)])
       .then(function () { document.body.dataset.drawnDiagnosis = d.quantity; });
