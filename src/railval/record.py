@@ -32,7 +32,7 @@ class RunSettings:
         Write a run folder.
     section_timeout_s
         Wall-clock limit of one section's run [s]; ``None``: 30 s plus 10 s per simulated
-        second (:func:`railval.execution.local.section_timeout`).
+        second (:func:`railval.execution.worker.section_timeout`).
     scheduler
         Run on the Dask cluster at this address (``tcp://HOST:PORT``).
     dask_local

@@ -44,7 +44,7 @@ import pandas as pd
 from railval.case import Case, Section, read_track
 from railval.errors import InputError, RailvalError
 from railval.execution import SectionOutcome
-from railval.execution.local import _init_worker, _outcome, _worker_task, section_timeout
+from railval.execution.worker import init_worker, outcome_of, run_section, section_timeout
 
 # per Dask worker: (FMU digest, worker id) -> (package, isolated child pool, folder); a
 # process may hold several workers (railval's LocalCluster runs them as threads)
@@ -96,7 +96,7 @@ def _install(data: bytes, digest: str, options: dict[str, Any], worker_id: str) 
     precompile(package, **options)  # inherited by the forked child (see LocalExecutor.run)
     pool = pebble.ProcessPool(
         max_workers=1,
-        initializer=_init_worker,
+        initializer=init_worker,
         initargs=(str(package.root), options),
         context=multiprocessing.get_context(CHILD_START),
     )
@@ -172,12 +172,12 @@ def _dask_task(
     futures = [
         (
             section.id,
-            pool.schedule(_worker_task, args=(case, section, track), timeout=limit_s),
+            pool.schedule(run_section, args=(case, section, track), timeout=limit_s),
             limit_s,
         )
         for section, track, limit_s in batch
     ]
-    return [_outcome(sid, future, limit_s) for sid, future, limit_s in futures]
+    return [outcome_of(sid, future, limit_s) for sid, future, limit_s in futures]
 
 
 def batches(count: int, workers: int) -> list[int]:
@@ -204,7 +204,7 @@ class DaskExecutor:
         Start a LocalCluster of this many single-threaded workers instead (threads of
         this process, each with its isolated child process for the sections).
     timeout_s
-        Fixed section timeout [s]; ``None``: :func:`railval.execution.local.section_timeout`.
+        Fixed section timeout [s]; ``None``: :func:`railval.execution.worker.section_timeout`.
     """
 
     name = "dask"
