@@ -25,19 +25,9 @@ from railval.errors import InputError
 from railval.io import atomic_directory, read_toml
 from railval.schema import Key, read_table, unknown_key
 from railval.simulation import prepare_fmu, simulate_section
-from railval.track import LEVELS, design_geometry, synthesize
+from railval.track import CHANNELS, LEVELS, design_geometry, synthesize
 
-TRACK_INPUTS = {
-    c: f"track.{{ws}}.{c}"
-    for c in (
-        "curvature",
-        "cant",
-        "lateral_alignment",
-        "vertical_level",
-        "cross_level",
-        "gauge_deviation",
-    )
-}
+TRACK_INPUTS = {c: f"track.{{ws}}.{c}" for c in CHANNELS}  # the vehicles' input names
 
 # signals of the example vehicles for left-hand curves (the outer wheel is the right one)
 SIGNALS = {
