@@ -450,16 +450,16 @@ def test_dead_worker_costs_its_section_only(
     section with the reason; the others are scored, the verdict is incomplete, exit 3,
     never a traceback; the run record names the section; nothing is left in the temp
     directory."""
-    import railval.execution.local
+    import railval.execution.worker
 
-    real = railval.execution.local.simulate_section
+    real = railval.execution.worker.simulate_section
 
     def crashing(case: Any, section: Any, fmu: Any, track: Any = None) -> Any:
         if section.id == "Z2S01":
             os._exit(70)  # as a crash in the FMU's native code would end the worker
         return real(case, section, fmu, track)
 
-    monkeypatch.setattr(railval.execution.local, "simulate_section", crashing)
+    monkeypatch.setattr(railval.execution.worker, "simulate_section", crashing)
     before = temp_leftovers()
     with copy_of(cases["nominal"], "dead-worker") as folder:
         result = runner.invoke(app, ["run", str(folder), "--workers", "2"], env={"COLUMNS": "300"})
