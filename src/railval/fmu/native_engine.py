@@ -130,6 +130,7 @@ class NativeEngine(FmpyEngine):
         # CVode settings beyond RunSpec: {"CVodeSetJacEvalFrequency": 100, ...}
         self.solver_options: dict[str, Any] = dict(ME_SOLVER_OPTIONS)
         self.statistics: dict[str, int] = {}  # CVode's counters of the last run
+        self._slopes: dict[str, np.ndarray] = {}  # the C1 inputs' slopes of the run
         # Newton systems solved with the second-order structure of the model where it has
         # one (railval.fmu.newton_solver); newton_size: unknowns at the last setup
         self.structured_newton = True
@@ -169,6 +170,17 @@ class NativeEngine(FmpyEngine):
         times = spec.input_time if spec.input_time is not None and names else np.empty(0)
         ns, nu = times.size, len(names)
         cubic = spec.input_interpolation == "cubic"
+        # the C1 interpolant's slopes, once per run: for the kernels and for the inputs
+        # set from Python (initialisation, events, the Co-Simulation loop's points)
+        self._slopes = (
+            {
+                n: input_slopes(spec.input_time, v)
+                for n, v in spec.input_values.items()
+                if n not in spec.discrete_inputs
+            }
+            if cubic and spec.input_time is not None
+            else {}
+        )
         t_off, v_off, _, length = nk.buffer_layout(ns, nu, cubic)
         buf = np.zeros(length)
         h = buf[: nk.HEADER].view(np.int64)
@@ -180,7 +192,7 @@ class NativeEngine(FmpyEngine):
             if cubic:
                 m_off = v_off + ns * nu
                 buf[m_off : m_off + ns * nu] = np.column_stack(
-                    [input_slopes(times, spec.input_values[n]) for n in names]
+                    [self._slopes[n] for n in names]
                 ).ravel()
         h[nk.H_CUBIC] = int(cubic)
         vr = np.array([self._vrs[n] for n in names] or [0], dtype=np.uint32)
@@ -252,7 +264,13 @@ class NativeEngine(FmpyEngine):
         values = [
             held(spec.input_time, spec.input_values[n], t)
             if n in spec.discrete_inputs
-            else input_at(spec.input_time, spec.input_values[n], t, spec.input_interpolation)
+            else input_at(
+                spec.input_time,
+                spec.input_values[n],
+                t,
+                spec.input_interpolation,
+                self._slopes.get(n),
+            )
             for n in names
         ]
         vrs = [self._vrs[n] for n in names]
@@ -642,16 +660,24 @@ def input_slopes(times: np.ndarray, values: np.ndarray) -> np.ndarray:
     return slopes
 
 
-def input_at(times: np.ndarray, values: np.ndarray, t: float, interpolation: str) -> float:
+def input_at(
+    times: np.ndarray,
+    values: np.ndarray,
+    t: float,
+    interpolation: str,
+    slopes: np.ndarray | None = None,
+) -> float:
     """One continuous input at ``t``, as the kernels interpolate it (outside events the
-    kernels set it; here: initialisation and event instants)."""
+    kernels set it; here: initialisation, event instants, Co-Simulation points);
+    ``slopes``: :func:`input_slopes` of the input when already computed."""
     if interpolation != "cubic" or times.size < 2:
         return float(np.interp(t, times, values))
     k = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2))
     t0, t1 = float(times[k]), float(times[k + 1])
     if not t1 > t0:
         return float(values[k + 1])
-    slopes = input_slopes(times, values)
+    if slopes is None:
+        slopes = input_slopes(times, values)
     s = min(max((t - t0) / (t1 - t0), 0.0), 1.0)
     s2, s3 = s * s, s * s * s
     a0 = 2.0 * s3 - 3.0 * s2 + 1.0
