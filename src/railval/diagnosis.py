@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from railval.method2.score import limit_scale
+from railval.method2.score import limit_scale, normalised, scaled_moments
 from railval.profile import Profile, Quantity
 
 
@@ -131,24 +131,8 @@ def _finite(value: Any) -> Any:
     return value
 
 
-def _stats(scaled: np.ndarray, ddof: int) -> tuple[float, float]:
-    n = scaled.size
-    with np.errstate(all="ignore"):
-        mean = float(np.mean(scaled)) if n else math.nan
-        std = float(np.std(scaled, ddof=ddof)) if n > ddof else math.nan
-    return mean, std
-
-
 def _group(key: str, scaled: np.ndarray, scale: float, q: Quantity, ddof: int) -> Group:
-    mean, std = _stats(scaled, ddof)
-    return Group(
-        key,
-        int(scaled.size),
-        mean * scale,
-        std * scale,
-        abs(mean) * (scale / q.limit_mean.value),
-        std * (scale / q.limit_std.value),
-    )
+    return Group(key, int(scaled.size), *normalised(*scaled_moments(scaled, ddof), scale, q))
 
 
 def leave_one_out(
@@ -168,7 +152,7 @@ def leave_one_out(
     out: dict[Any, tuple[float, float]] = {}
     for label in dict.fromkeys(groups.tolist()):
         rest = scaled[groups != label]
-        out[label] = _stats(rest, ddof) if rest.size else (math.nan, math.nan)
+        out[label] = scaled_moments(rest, ddof)
     return out
 
 
@@ -185,22 +169,18 @@ def diagnose_quantity(q: Quantity, rows: pd.DataFrame, profile: Profile) -> Quan
         q, rows["measured"].to_numpy()
     )
     implausible_rows = tuple(f"{r.section} {r.signal}" for r in rows[flagged].itertuples())
-    with np.errstate(all="ignore"):
-        differences = (rows["simulated"] - rows["measured"]).to_numpy(dtype=float)
     scale = limit_scale(q.limit_std.value)
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"):  # huge values overflow to inf, as in score()
+        differences = (rows["simulated"] - rows["measured"]).to_numpy(dtype=float)
         scaled = differences / scale
-    mean, std = _stats(scaled, ddof)
-    nm = abs(mean) * (scale / q.limit_mean.value)
-    ns = std * (scale / q.limit_std.value)
+    mean, std, nm, ns = normalised(*scaled_moments(scaled, ddof), scale, q)
     sections = rows["section"].astype(str).to_numpy()
     zones = rows["zone"].astype(int).to_numpy()
     signals = rows["signal"].astype(str).to_numpy()
     zone_of = dict(zip(sections.tolist(), zones.tolist(), strict=True))
     influence = []
     for sid, (m_k, s_k) in leave_one_out(scaled, sections, ddof).items():
-        nm_k = abs(m_k) * (scale / q.limit_mean.value)
-        ns_k = s_k * (scale / q.limit_std.value)
+        _, _, nm_k, ns_k = normalised(m_k, s_k, scale, q)
         influence.append(
             Influence(
                 sid,
@@ -221,8 +201,8 @@ def diagnose_quantity(q: Quantity, rows: pd.DataFrame, profile: Profile) -> Quan
         limit_mean=float(q.limit_mean.value),
         limit_std=float(q.limit_std.value),
         n=int(differences.size),
-        mean=mean * scale,
-        std=std * scale,
+        mean=mean,
+        std=std,
         normalised_mean=nm,
         normalised_std=ns,
         differences=tuple(

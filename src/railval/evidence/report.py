@@ -44,7 +44,6 @@ def _archived_case(inputs: Path) -> Any:
     """The case of an archived run's inputs (its case.toml names the bag's FMU and
     profile), or ``None`` where it cannot be read (the report then shows no signals)."""
     from railval.case import load_case
-    from railval.errors import InputError
 
     try:
         return load_case(inputs, profile_file=inputs / "profile.toml")

@@ -21,6 +21,31 @@ def limit_scale(limit: float) -> float:
     return math.ldexp(1.0, math.frexp(limit)[1]) if 0 < limit < math.inf else 1.0
 
 
+def scaled_moments(scaled: np.ndarray, ddof: int) -> tuple[float, float]:
+    """Mean and standard deviation (``ddof``) of differences already divided by
+    :func:`limit_scale`; NaN where there are too few values (none; at most ``ddof``),
+    inf where they overflow (such a value fails its limit)."""
+    n = scaled.size
+    with np.errstate(all="ignore"):  # huge values overflow to inf: they fail
+        mean = float(np.mean(scaled)) if n else math.nan
+        std = float(np.std(scaled, ddof=ddof)) if n > ddof else math.nan
+    return mean, std
+
+
+def normalised(
+    mean_scaled: float, std_scaled: float, scale: float, q: Quantity
+) -> tuple[float, float, float, float]:
+    """Mean and std in the quantity's unit from :func:`scaled_moments` with ``scale``,
+    and |mean| / limit_mean and std / limit_std."""
+    with np.errstate(all="ignore"):
+        return (
+            mean_scaled * scale,
+            std_scaled * scale,
+            abs(mean_scaled) * (scale / q.limit_mean.value),
+            std_scaled * (scale / q.limit_std.value),
+        )
+
+
 def _weaker(a: str, b: str) -> str:
     order = {"provisional": 0, "user": 1, "seed": 2}
     return a if order.get(a, 0) <= order.get(b, 0) else b
@@ -74,11 +99,7 @@ def _score_quantity(
     scale = limit_scale(q.limit_std.value)
     with np.errstate(all="ignore"):  # huge values overflow to inf: they fail below
         scaled = differences / scale
-        mean_scaled = float(np.mean(scaled)) if n else math.nan
-        std_scaled = float(np.std(scaled, ddof=ddof)) if n > ddof else math.nan
-        mean, std = mean_scaled * scale, std_scaled * scale
-        norm_mean = abs(mean_scaled) * (scale / q.limit_mean.value)
-        norm_std = std_scaled * (scale / q.limit_std.value)
+    mean, std, norm_mean, norm_std = normalised(*scaled_moments(scaled, ddof), scale, q)
     if not n > ddof:
         findings.append(
             Finding(
