@@ -20,15 +20,19 @@ from railval.cli.common import (
 
 
 def _n(x: float | None, digits: int = 3) -> str:
+    """A number for the tables: significant digits below 1e-3, else method2's fixed
+    display (exponent form beyond 1e6, no "-0.000"); "not finite" in red."""
+    from railval.method2.result import display_fixed
+
     if x is None or not math.isfinite(x):
         return "[bold red]not finite[/]"
-    return f"{x:.{digits}g}" if abs(x) < 1e-3 and x != 0 else f"{x:.{digits}f}"
+    return f"{x:.{digits}g}" if abs(x) < 1e-3 and x != 0 else display_fixed(x, digits)
 
 
 def _signed(x: float | None) -> str:
     if x is None or not math.isfinite(x):
         return "n/a"
-    return f"{x:+.3f}"
+    return f"{x:+.3f}" if abs(x) < 1e6 else f"{x:+.3e}"
 
 
 def diagnose(
