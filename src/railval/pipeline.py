@@ -54,7 +54,8 @@ class RunResult:
     settings: RunSettings = field(default_factory=RunSettings)
     failed_sections: dict[str, str] = field(default_factory=dict)  # id -> reason
     executor: str = ""
-    # section id -> the report's plot data (railval.display), built while processing
+    # section id -> the report's plot data (railval.display), built while processing a
+    # saved run (settings.save); empty otherwise
     display: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
@@ -166,11 +167,13 @@ def run_case(
         nonlocal processing_s
         began = time.perf_counter()
         section = sections[run.section]
-        traces = SectionTraces()
+        # the report's plot data only where a report will be written (a saved run)
+        traces = SectionTraces() if settings.save else None
         values[run.section] = section_values(
             case, section, run, read_measured(case, section), traces
         )
-        display[run.section] = section_display(traces)
+        if traces is not None:
+            display[run.section] = section_display(traces)
         processing_s += time.perf_counter() - began
 
     began = time.perf_counter()
