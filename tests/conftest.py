@@ -172,3 +172,21 @@ def nominal_run(cases: dict[str, Path]) -> SharedRun:
     assert len(runs) == 1, result.output
     values = pd.read_parquet(outputs(runs[0]) / "characteristic_values.parquet")
     return SharedRun(folder, runs[0], result.output, result.exit_code, values, before, after)
+
+
+@pytest.fixture(scope="session")
+def dask_available() -> None:
+    """Skip (with the reason) only when distributed cannot start a cluster here."""
+    try:
+        import dask
+        import distributed
+    except ImportError as exc:
+        pytest.skip(f"dask[distributed] is not installed: {exc}")
+    try:
+        with dask.config.set({"distributed.worker.daemon": False}):
+            cluster = distributed.LocalCluster(
+                n_workers=1, threads_per_worker=1, dashboard_address=None, silence_logs=40
+            )
+        cluster.close()
+    except Exception as exc:  # any reason a local cluster cannot start on this machine
+        pytest.skip(f"distributed cannot start a LocalCluster on this machine: {exc}")

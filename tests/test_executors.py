@@ -17,24 +17,6 @@ from railval.pipeline import load_and_check, run_case
 runner = CliRunner()
 
 
-@pytest.fixture(scope="module")
-def dask_available() -> None:
-    """Skip (with the reason) only when distributed cannot start a cluster here."""
-    try:
-        import dask
-        import distributed
-    except ImportError as exc:
-        pytest.skip(f"dask[distributed] is not installed: {exc}")
-    try:
-        with dask.config.set({"distributed.worker.daemon": False}):
-            cluster = distributed.LocalCluster(
-                n_workers=1, threads_per_worker=1, dashboard_address=None, silence_logs=40
-            )
-        cluster.close()
-    except Exception as exc:  # any reason a local cluster cannot start on this machine
-        pytest.skip(f"distributed cannot start a LocalCluster on this machine: {exc}")
-
-
 def test_dask_local_cluster_gives_the_serial_values(
     cases: dict[str, Path], dask_available: None
 ) -> None:

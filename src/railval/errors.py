@@ -11,6 +11,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 
 class RailvalError(Exception):
@@ -69,7 +70,9 @@ class SimulationError(RailvalError):
     status
         The FMI status code returned, if any.
     log
-        The FMU's last log messages.
+        The FMU's last log messages (shown in the message).
+    fmu_log
+        Everything the FMU logged in the failed run (a :class:`railval.fmu.log.LogRecord`).
     """
 
     def __init__(
@@ -81,8 +84,10 @@ class SimulationError(RailvalError):
         variable: str | None = None,
         status: int | None = None,
         log: Sequence[str] = (),
+        fmu_log: Any = None,
     ) -> None:
         self.function = function
+        self.fmu_log = fmu_log
         self.time = time
         self.variable = variable
         self.status = status

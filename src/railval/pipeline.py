@@ -28,7 +28,7 @@ from railval.case import Case, CaseCheck, CaseError, check_case, load_case, read
 from railval.characteristic import SectionTraces, SectionValues, assemble, section_values
 from railval.display import section_display
 from railval.errors import InputError, SimulationError
-from railval.execution import Executor, SectionOutcome, make_executor
+from railval.execution import Executor, SectionLog, SectionOutcome, make_executor, section_log
 from railval.method2 import Method2Result, score
 from railval.record import RunSettings
 from railval.simulation import SectionRun, prepare_fmu
@@ -57,6 +57,8 @@ class RunResult:
     # section id -> the report's plot data (railval.display), built while processing a
     # saved run (settings.save); empty otherwise
     display: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # section id -> what the section's run said (FMU log, process output, failure)
+    section_logs: dict[str, SectionLog] = field(default_factory=dict)
 
 
 def fmu_description(fmu_path: Path) -> Any:
@@ -89,9 +91,10 @@ def execute(
     executor: Executor,
     progress: Callable[[str], None] | None = None,
     on_run: Callable[[SectionRun], None] | None = None,
-) -> tuple[dict[str, SectionRun], dict[str, str]]:
-    """Every section's run, and the reason of each section that failed; ``on_run`` is
-    called with each run as it arrives (before ``progress``).
+) -> tuple[dict[str, SectionRun], dict[str, str], dict[str, SectionLog]]:
+    """Every section's run, the reason of each section that failed and every section's
+    log (:class:`~railval.execution.SectionLog`); ``on_run`` is called with each run as
+    it arrives (before ``progress``).
 
     A run goes on past failed sections (their reasons become findings of the verdict,
     which is then ``incomplete``), but not when no section could run at all.
@@ -130,7 +133,37 @@ def execute(
             f"none of the {len(case.sections)} sections could be simulated:\n"
             + "\n".join(f"  - {line}" for line in lines)
         )
-    return runs, {o.section: _reason(o) for o in failures}
+    logs = {s.id: section_log(outcomes[s.id]) for s in case.sections if s.id in outcomes}
+    return runs, {o.section: _reason(o) for o in failures}, logs
+
+
+def log_summary(logs: dict[str, SectionLog], saved: bool) -> list[str]:
+    """The run's warnings about its sections' logs: how many FMU log warnings and errors
+    in how many sections, and where the FMU's process wrote to stdout/stderr (one line
+    each, none when there is nothing)."""
+    lines = []
+    where = (
+        "each section's log is kept in the run folder (outputs/logs/)"
+        if saved
+        else "not kept: --no-save"
+    )
+    warned = [g for g in logs.values() if g.warnings]
+    erred = [g for g in logs.values() if g.errors]
+    counted = [
+        f"{sum(getattr(g, kind) for g in group):,} {kind[:-1]}(s) in {len(group)}"
+        for kind, group in (("warnings", warned), ("errors", erred))
+        if group
+    ]
+    if counted:
+        lines.append(f"FMU log: {' and '.join(counted)} of the {len(logs)} sections; {where}")
+    spoke = sorted(sid for sid, g in logs.items() if g.output)
+    if spoke:
+        shown = ", ".join(spoke[:5]) + (f" and {len(spoke) - 5} more" if len(spoke) > 5 else "")
+        lines.append(
+            f"FMU output: the FMU's process wrote to stdout/stderr in {len(spoke)} section(s) "
+            f"({shown}); {where}"
+        )
+    return lines
 
 
 def _reason(outcome: SectionOutcome) -> str:
@@ -177,7 +210,7 @@ def run_case(
         processing_s += time.perf_counter() - began
 
     began = time.perf_counter()
-    runs, failed = execute(case, fmu_path, executor, progress, process)
+    runs, failed, logs = execute(case, fmu_path, executor, progress, process)
     simulated_at = time.perf_counter()
     table, messages = assemble(case, values)
     processed_at = time.perf_counter()
@@ -194,7 +227,11 @@ def run_case(
         units.update(r.units)
     fmu_messages = [w for s in case.sections if s.id in runs for w in runs[s.id].warnings]
     check_messages = check.warnings if check is not None else []
-    messages = list(dict.fromkeys([*fmu_messages, *check_messages, *messages]))
+    messages = list(
+        dict.fromkeys(
+            [*fmu_messages, *log_summary(logs, settings.save), *check_messages, *messages]
+        )
+    )
     return RunResult(
         case,
         table,
@@ -219,6 +256,7 @@ def run_case(
         failed_sections=failed,
         executor=executor.name,
         display=display,
+        section_logs=logs,
     )
 
 

@@ -90,6 +90,12 @@ class RunRecord:
         Stage durations. [s]
     created_utc
         Time stamp of the run (also the run folder's name).
+    relaxed_design_rules
+        The seeds' design rules the profile relaxed.
+    section_logs
+        Section id -> ``{"fmu_log": {status: lines}, "output_chars": n}`` for the
+        sections whose FMU logged something or wrote to stdout/stderr (their logs:
+        ``outputs/logs/<section>.log``).
     """
 
     railval_version: str
@@ -112,6 +118,7 @@ class RunRecord:
     timings_s: dict[str, float] = field(default_factory=dict)
     created_utc: str = ""
     relaxed_design_rules: list[str] = field(default_factory=list)  # below the seeds' minima
+    section_logs: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values for JSON."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -21,6 +21,9 @@ import pandas as pd
 from railval.case import Case, Section, read_track
 from railval.errors import InputError
 from railval.track import wheelset_inputs
+
+if TYPE_CHECKING:
+    from railval.fmu.log import LogRecord
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,8 @@ class SectionRun:
         What the FMU layer reported for the run.
     engine
         Engine and why it was chosen.
+    fmu_log
+        What the FMU logged through the FMI logger during the run (``None``: not known).
     """
 
     section: str
@@ -53,6 +58,7 @@ class SectionRun:
     warnings: tuple[str, ...] = ()
     engine: str = ""
     units: dict[str, str] = field(default_factory=dict)
+    fmu_log: LogRecord | None = None
 
 
 def simulate_section(
@@ -111,6 +117,7 @@ def simulate_section(
         tuple(f"FMU: {w}" for w in result.warnings),
         f"{result.engine} ({fmu.engine_reason})",
         {c: str(result.units.get(c, "")) for c in signals.columns},
+        result.log,
     )
 
 

@@ -22,7 +22,16 @@ from railval.cli import case as case_commands
 from railval.cli import evidence as evidence_commands
 from railval.cli import fmu as fmu_commands
 from railval.cli.channels import channels
-from railval.cli.common import CONTEXT, VERBOSITY, ExitCode, console, internal_error
+from railval.cli.common import (
+    CONTEXT,
+    VERBOSITY,
+    ExitCode,
+    console,
+    end_at_once_on_signal,
+    internal_error,
+    stoppable,
+    stopped_code,
+)
 from railval.cli.diagnose import diagnose
 from railval.cli.limits import limits
 from railval.cli.robustness import robustness
@@ -81,9 +90,16 @@ def root(
 def main() -> None:
     """Console-script entry point: an exception railval did not expect, wherever it is
     raised, ends with one line and exit code 4, never with a verdict's code (typer
-    handles its own exits and usage errors before that)."""
+    handles its own exits and usage errors before that). Ctrl-C and SIGTERM stop every
+    command at any moment with 130 / 143 (:func:`.common.stoppable`)."""
     try:
-        app()
+        # when the command is done: a signal ends the process at once, with 130 / 143
+        with stoppable(then=end_at_once_on_signal):
+            app()
+    except SystemExit as exc:
+        raise SystemExit(stopped_code(exc.code)) from None
+    except KeyboardInterrupt:
+        raise SystemExit(stopped_code(ExitCode.INTERRUPTED)) from None
     except Exception as exc:
         internal_error(exc)
-        raise SystemExit(ExitCode.INTERNAL_ERROR) from None
+        raise SystemExit(stopped_code(ExitCode.INTERNAL_ERROR)) from None

@@ -43,6 +43,9 @@ def _compliance(messages: list[str]) -> None:
             console.print(
                 f"[yellow]measured data[/]: {escape(message[len(NOTE) :])}", highlight=False
             )
+        elif message.startswith(("FMU: ", "FMU log: ", "FMU output: ")):  # the FMU layer's
+            label, _, text = message.partition(": ")
+            console.print(f"[yellow]{label}[/]: {escape(text)}", highlight=False)
         else:
             console.print(f"[yellow]standard compliance[/]: {escape(message)}", highlight=False)
 

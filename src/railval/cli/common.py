@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from enum import IntEnum
 
 import typer
@@ -13,6 +13,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from railval.errors import InputError, SimulationError
+from railval.interrupts import Terminated, interrupt
 
 CONTEXT = {"help_option_names": ["-h", "--help"]}
 
@@ -51,21 +52,23 @@ class ExitCode(IntEnum):
     TERMINATED = 143  # SIGTERM (128 + 15)
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where the program is (the same clean stop as Ctrl-C)."""
+STOPPED: list[int] = []  # the signals that asked railval to stop (the first one first)
 
 
 @contextlib.contextmanager
-def stoppable() -> Iterator[None]:
+def stoppable(then: Callable[[], None] | None = None) -> Iterator[None]:
     """Ctrl-C and SIGTERM stop the work cleanly (workers stopped, nothing half-written
     left); a second one kills at once (the default action: on Linux the workers die with
-    the process, see :mod:`railval.execution.local`)."""
+    the process, see :mod:`railval.execution.local`). At the end the handlers before it
+    come back (not after a signal: a second one still kills at once), or, given,
+    ``then()`` installs others without a moment between."""
     import signal
 
     def stop(signum: int, _frame: object) -> None:
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+        STOPPED.append(signum)
+        interrupt(signum)  # raised here, or when a running cleanup is done
 
     try:
         previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -75,8 +78,45 @@ def stoppable() -> Iterator[None]:
     try:
         yield
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        if then is not None:
+            then()
+        elif not STOPPED:
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+
+
+def stopped_code(code: object) -> object:
+    """The exit code of a command that ended with ``code``: 130 / 143 when a signal
+    asked railval to stop, wherever it was handled (click turns a KeyboardInterrupt it
+    sees into "Aborted!" and exit 1, which would read as a verdict), else ``code``."""
+    if not STOPPED or code in (ExitCode.INTERRUPTED, ExitCode.TERMINATED):
+        return code
+    import signal
+
+    terminated = STOPPED[0] == signal.SIGTERM
+    err_console.print(f"[bold yellow]{'terminated' if terminated else 'interrupted'}[/]")
+    return ExitCode.TERMINATED if terminated else ExitCode.INTERRUPTED
+
+
+def end_at_once_on_signal() -> None:
+    """From now on (railval's work is done, its output written), SIGINT and SIGTERM end
+    the process at once with 130 / 143, not with a traceback from the interpreter's
+    shutdown. (After a first signal the default action stays: a second one kills.)"""
+    if STOPPED:
+        return
+    import os
+    import signal
+    import sys
+
+    def end(signum: int, _frame: object) -> None:
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(128 + signum)
+
+    with contextlib.suppress(ValueError):  # not the main thread
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, end)
 
 
 @contextlib.contextmanager

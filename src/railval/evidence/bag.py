@@ -11,6 +11,8 @@ with the ``bagit`` library; ``docs/evidence.md``)::
     data/inputs/fmu/<name>.fmu     the FMU file that ran
     data/outputs/characteristic_values.csv/.parquet, method2.json/.csv, robustness.json
     data/outputs/simulated/<section>.parquet, simulated/units.json
+    data/outputs/logs/<section>.log   what a section's run said: the FMU's log lines,
+                                   its process's stdout/stderr, the failure (where any)
     data/outputs/report.html       the self-contained report
 
 It is written under a temporary name and renamed when complete; an earlier run is never
@@ -203,6 +205,11 @@ def run_record(result: RunResult, stamp: str) -> RunRecord:
         timings_s=dict(result.timings),
         created_utc=stamp,
         relaxed_design_rules=list(result.method2.relaxed_design_rules),
+        section_logs={
+            sid: {"fmu_log": dict(g.fmu_counts), "output_chars": len(g.output)}
+            for sid, g in result.section_logs.items()
+            if g.fmu_counts or g.output
+        },
     )
 
 
@@ -218,6 +225,11 @@ def _write_outputs(result: RunResult, outputs: Path) -> None:
     (outputs / "simulated" / "units.json").write_text(
         json.dumps(units, indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
     )
+    logs = [g for g in result.section_logs.values() if not g.empty]
+    if logs:
+        (outputs / "logs").mkdir()
+        for g in logs:
+            (outputs / "logs" / f"{g.section}.log").write_text(g.text(), encoding="utf-8")
     result.method2.to_json(outputs / "method2.json")
     result.method2.to_csv(outputs / "method2.csv")
     (outputs / "robustness.json").write_text(

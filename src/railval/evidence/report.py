@@ -249,8 +249,23 @@ def render_report(root: Path, display: Mapping[str, dict[str, Any]] | None = Non
         }
         for d in diagnosis
     ]
+    logs = record.get("section_logs", {})
+    fmu_logs = [
+        {
+            "section": sid,
+            "warnings": entry.get("fmu_log", {}).get("WARNING", 0),
+            "errors": sum(
+                entry.get("fmu_log", {}).get(k, 0) for k in ("DISCARD", "ERROR", "FATAL")
+            ),
+            "output_chars": entry.get("output_chars", 0),
+        }
+        for sid, entry in sorted(logs.items())
+    ]
+    fmu_logs = [g for g in fmu_logs if g["warnings"] or g["errors"] or g["output_chars"]]
     return template.render(
         record=record,
+        fmu_logs=fmu_logs,
+        section_count=sum(z["sections"] for z in zones),
         software=provenance["software"],
         fmu=provenance["fmu"],
         profile=provenance["profile"],

@@ -15,7 +15,7 @@ each section isolated in a child process of its Dask worker).
 from __future__ import annotations
 
 from collections.abc import Callable, Generator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, Protocol
 
@@ -45,6 +45,10 @@ class SectionOutcome:
         Why it failed, in one message naming the section.
     error
         The exception, where one could be kept.
+    output
+        What the FMU's process wrote to stdout and stderr during the section (bounded:
+        :data:`railval.execution.capture.LIMIT_BYTES`), ``""`` when nothing or not
+        captured (the serial executor).
     """
 
     section: str
@@ -52,11 +56,81 @@ class SectionOutcome:
     failure: Failure | None = None
     reason: str = ""
     error: BaseException | None = None
+    output: str = ""
 
     @property
     def ok(self) -> bool:
         """True when the section was simulated."""
         return self.run is not None
+
+
+@dataclass(frozen=True)
+class SectionLog:
+    """What a section's run said besides its outputs: the FMU's log lines (FMI logger),
+    what its process wrote to stdout/stderr, and the failure's reason. Kept for every
+    section in the run folder (``outputs/logs/<section>.log``) and counted in the
+    run's summary.
+
+    Attributes
+    ----------
+    section
+        Section id.
+    fmu_lines
+        The FMU's log lines that were kept (:mod:`railval.fmu.log`).
+    fmu_counts
+        FMI status -> lines logged with it (all of them).
+    output
+        The captured stdout/stderr (bounded, with a note where more was written).
+    failure
+        The failure's reason, ``""`` when the section ran.
+    """
+
+    section: str
+    fmu_lines: tuple[str, ...] = ()
+    fmu_counts: dict[str, int] = field(default_factory=dict)
+    output: str = ""
+    failure: str = ""
+
+    @property
+    def warnings(self) -> int:
+        """FMU log lines with status WARNING."""
+        return self.fmu_counts.get("WARNING", 0)
+
+    @property
+    def errors(self) -> int:
+        """FMU log lines with status DISCARD, ERROR or FATAL."""
+        return sum(self.fmu_counts.get(k, 0) for k in ("DISCARD", "ERROR", "FATAL"))
+
+    @property
+    def empty(self) -> bool:
+        """Nothing to keep."""
+        return not (self.fmu_counts or self.output or self.failure)
+
+    def text(self) -> str:
+        """The section's log file."""
+        parts = [
+            f"section {self.section}: " + (f"failed: {self.failure}" if self.failure else "ran")
+        ]
+        counts = ", ".join(f"{n} {status}" for status, n in sorted(self.fmu_counts.items()))
+        parts.append(f"\n== FMU log (FMI logger): {counts or 'nothing'} ==")
+        parts.extend(self.fmu_lines)
+        parts.append("\n== FMU process output (stdout and stderr) ==")
+        parts.append(self.output.rstrip("\n") if self.output else "(nothing)")
+        return "\n".join(parts) + "\n"
+
+
+def section_log(outcome: SectionOutcome) -> SectionLog:
+    """The :class:`SectionLog` of an outcome."""
+    record = outcome.run.fmu_log if outcome.run is not None else None
+    if record is None and outcome.error is not None:
+        record = getattr(outcome.error, "fmu_log", None)
+    return SectionLog(
+        outcome.section,
+        tuple(record.lines) if record is not None else (),
+        dict(record.counts) if record is not None else {},
+        outcome.output,
+        outcome.reason.removeprefix(f"section {outcome.section}: ") if not outcome.ok else "",
+    )
 
 
 Progress = Callable[[str], None]
@@ -112,4 +186,13 @@ def make_executor(
     return LocalExecutor(count, timeout_s)
 
 
-__all__ = ["Executor", "Failure", "Progress", "SectionOutcome", "failed", "make_executor"]
+__all__ = [
+    "Executor",
+    "Failure",
+    "Progress",
+    "SectionLog",
+    "SectionOutcome",
+    "failed",
+    "make_executor",
+    "section_log",
+]

@@ -34,6 +34,7 @@ import logging
 import multiprocessing
 import sys
 import tempfile
+import threading
 import uuid
 from collections.abc import Callable, Generator, Iterator, Sequence
 from pathlib import Path
@@ -44,10 +45,17 @@ import pandas as pd
 from railval.case import Case, Section, read_track
 from railval.errors import InputError, RailvalError
 from railval.execution import SectionOutcome
-from railval.execution.worker import init_worker, outcome_of, run_section, section_timeout
+from railval.execution.worker import (
+    collect,
+    end_fmu_processes,
+    init_worker,
+    run_section,
+    section_timeout,
+)
+from railval.interrupts import uninterrupted
 
-# per Dask worker: (FMU digest, worker id) -> (package, isolated child pool, folder); a
-# process may hold several workers (railval's LocalCluster runs them as threads)
+# per Dask worker: (FMU digest, worker id) -> (package, isolated child pool, folder, stop
+# event); a process may hold several workers (railval's LocalCluster runs them as threads)
 _ON_WORKER: dict[tuple[str, str], Any] = {}
 # the isolated child of a Dask worker: forked where possible (it inherits the imported
 # FMU layer, a few seconds less per worker; the child runs only railval's worker loop),
@@ -94,13 +102,15 @@ def _install(data: bytes, digest: str, options: dict[str, Any], worker_id: str) 
     path.write_bytes(data)
     package = FmuPackage(path, validate=options.get("validate", True))
     precompile(package, **options)  # inherited by the forked child (see LocalExecutor.run)
+    capture = folder / "output"  # the child's stdout/stderr by section (execution.capture)
+    capture.mkdir()
     pool = pebble.ProcessPool(
         max_workers=1,
         initializer=init_worker,
-        initargs=(str(package.root), options),
+        initargs=(str(package.root), options, str(capture)),
         context=multiprocessing.get_context(CHILD_START),
     )
-    _ON_WORKER[(digest, worker_id)] = (package, pool, folder)
+    _ON_WORKER[(digest, worker_id)] = (package, pool, folder, threading.Event())
     if len(_ON_WORKER) == 1:
         atexit.register(_close_all)
 
@@ -123,9 +133,11 @@ def _uninstall(key: tuple[str, str]) -> None:
 
     entry = _ON_WORKER.pop(key, None)
     if entry is not None:
-        package, pool, folder = entry
+        package, pool, folder, stop = entry
+        stop.set()  # the tasks waiting for this pool's sections end now
         pool.stop()
         pool.join(timeout=5)
+        end_fmu_processes(folder / "output", all_workers=True)
         package.close()
         shutil.rmtree(folder, ignore_errors=True)
 
@@ -166,18 +178,17 @@ def _dask_task(
     if key not in _ON_WORKER:
         missing = InputError("the FMU is not installed on this Dask worker (plugin)")
         return [failed(section.id, missing) for section, _, _ in batch]
-    pool = _ON_WORKER[key][1]
+    _, pool, folder, stop = _ON_WORKER[key]
     # all queued at once: the child starts the next section as soon as one ends (each
     # section's timeout counts from its own start)
-    futures = [
-        (
+    futures = {
+        pool.schedule(run_section, args=(case, section, track), timeout=limit_s): (
             section.id,
-            pool.schedule(run_section, args=(case, section, track), timeout=limit_s),
             limit_s,
         )
         for section, track, limit_s in batch
-    ]
-    return [outcome_of(sid, future, limit_s) for sid, future, limit_s in futures]
+    }
+    return list(collect(futures, folder / "output", stop))
 
 
 def batches(count: int, workers: int) -> list[int]:
@@ -285,13 +296,23 @@ class DaskExecutor:
             for future in distributed.as_completed(futures):
                 yield from future.result()
         except BaseException:
-            client.cancel(list(futures))
+            # Ctrl-C, SIGTERM, a closed stream or a failure: the sections' processes
+            # first (railval's LocalCluster: here, at once; they unblock the Dask
+            # workers' threads, which would otherwise wait for their sections), then
+            # railval's tasks cancelled and their futures released
+            with uninterrupted():
+                if self.scheduler is None:
+                    _close_all()
+                with contextlib.suppress(Exception):
+                    client.cancel(list(futures), force=True)
+                futures.clear()
             raise
         finally:
-            try:
-                client.unregister_worker_plugin(plugin.name)
-            except Exception:  # the cluster may be gone already; its workers clean up
-                pass
+            with uninterrupted():
+                try:
+                    client.unregister_worker_plugin(plugin.name)
+                except Exception:  # the cluster may be gone already; its workers clean up
+                    pass
 
 
 @contextlib.contextmanager
@@ -335,11 +356,16 @@ def connect(
     cluster = None
     # workers may start child processes (railval isolates each section in one)
     config: dict[str, Any] = {"distributed.worker.daemon": False}
+    scratch: Path | None = None
     if scheduler is None:
         config.update(LOCAL_CLUSTER_CONFIG)
         if not dispatch_only and sys.platform.startswith("linux"):
             config["distributed.worker.multiprocessing-method"] = "fork"
-    with _dask_logs_as_verbose_as_railval():
+        # the workers' scratch space (Dask's default: dask-scratch-space in the temporary
+        # directory, left there) in a folder of the run's, removed with the cluster
+        scratch = Path(tempfile.mkdtemp(prefix="railval-dask-scratch-"))
+        config["temporary-directory"] = str(scratch)
+    with _dask_logs_as_verbose_as_railval(), _removed_after(scratch):
         with dask.config.set(config):
             try:
                 if scheduler is None:
@@ -360,12 +386,58 @@ def connect(
                 if cluster is not None:
                     cluster.close()
                 raise InputError(f"cannot reach the Dask scheduler: {exc}") from exc
+        stopped = False
         try:
             yield client
+        except BaseException:
+            stopped = True
+            raise
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            # after an interruption: within seconds, and without Dask's complaints
+            # about the tasks it had to cancel (shown with -v)
+            with uninterrupted():
+                if not stopped:
+                    client.close()
+                    if cluster is not None:
+                        cluster.close()
+                else:
+                    with _quiet_unless_verbose(True):
+                        with contextlib.suppress(Exception):
+                            client.close(timeout=STOP_TIMEOUT_S)
+                        if cluster is not None:
+                            with contextlib.suppress(Exception):
+                                cluster.close(timeout=STOP_TIMEOUT_S)
+
+
+@contextlib.contextmanager
+def _removed_after(folder: Path | None) -> Iterator[None]:
+    """``folder`` (if any) removed at the end, however it ends."""
+    try:
+        yield
+    finally:
+        if folder is not None:
+            import shutil
+
+            with uninterrupted():
+                shutil.rmtree(folder, ignore_errors=True)
+
+
+STOP_TIMEOUT_S = 3.0  # closing the client and the LocalCluster after an interruption [s]
+
+
+@contextlib.contextmanager
+def _quiet_unless_verbose(quiet: bool) -> Iterator[None]:
+    """With ``quiet`` and railval not verbose (no ``-v``): Dask's loggers silenced
+    meanwhile (shutting down a cluster with cancelled tasks logs warnings that say
+    nothing to a user who pressed Ctrl-C)."""
+    logger = logging.getLogger("distributed")
+    before = logger.level
+    if quiet and logging.getLogger().getEffectiveLevel() > logging.INFO:
+        logger.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        logger.setLevel(before)
 
 
 @contextlib.contextmanager

@@ -8,7 +8,13 @@ own process, so that the FMU's native code cannot take the run down with it:
   new worker, which opens the FMU again, and the other sections go on;
 * a section that runs past its timeout (:func:`.worker.section_timeout`) is failed and its
   worker stopped and replaced;
-* an FMI error or non-finite outputs fail that section with the FMU's message.
+* a worker that ends without a signal (the FMU calls ``exit()``) fails its section at
+  once, naming the exit status (:func:`.worker.collect`);
+* an FMI error or non-finite outputs fail that section with the FMU's message;
+* what the FMU writes to stdout and stderr is captured per section, bounded, and kept
+  with the section's outcome (:mod:`.capture`), never mixed into railval's output;
+* each worker leads a process group: processes the FMU starts end with their worker
+  (:func:`.worker.end_fmu_processes`).
 
 The parent unpacks the FMU once into a temporary folder that the workers share (they
 never unpack anything themselves) and removes it at the end, also after a failure or
@@ -20,8 +26,9 @@ FMU instance), else spawned.
 
 from __future__ import annotations
 
-import concurrent.futures
 import multiprocessing
+import shutil
+import tempfile
 from collections.abc import Generator, Sequence
 from pathlib import Path
 from typing import Any
@@ -32,12 +39,14 @@ from railval.case import Case, Section
 from railval.errors import RailvalError
 from railval.execution import SectionOutcome, failed
 from railval.execution.worker import (
+    collect,
     death_reason,
+    end_fmu_processes,
     init_worker,
-    outcome_of,
     run_section,
     section_timeout,
 )
+from railval.interrupts import uninterrupted
 
 MP_START = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
 
@@ -74,33 +83,38 @@ class LocalExecutor:
         # the engine's compiled code once here, inherited by the forked workers (spawned
         # ones load it from numba's cache while they start): never inside a section's timeout
         precompile(package, **case.fmu_options())
+        capture = Path(tempfile.mkdtemp(prefix="railval-out-"))
         pool = pebble.ProcessPool(
             max_workers=self.workers,
             initializer=init_worker,
-            initargs=(str(package.root), case.fmu_options()),
+            initargs=(str(package.root), case.fmu_options(), str(capture)),
             context=multiprocessing.get_context(MP_START),
         )
         try:
-            yield from self._outcomes(pool, case, sections)
+            yield from self._outcomes(pool, case, sections, capture)
         except BaseException:
             # Ctrl-C, SIGTERM or a failure here: drop what is pending and stop the
             # workers now (a plain close would wait for every queued section)
-            pool.stop()
+            with uninterrupted():
+                pool.stop()
             raise
         finally:
-            pool.close()
-            pool.join(timeout=10)
-            package.close()
+            # whole, even when Ctrl-C comes meanwhile (it is raised after it)
+            with uninterrupted():
+                pool.close()
+                pool.join(timeout=10)
+                end_fmu_processes(capture, all_workers=True)
+                package.close()
+                shutil.rmtree(capture, ignore_errors=True)
 
     def _outcomes(
-        self, pool: pebble.ProcessPool, case: Case, sections: Sequence[Section]
+        self, pool: pebble.ProcessPool, case: Case, sections: Sequence[Section], capture: Path
     ) -> Generator[SectionOutcome, None, None]:
-        limits = {s.id: section_timeout(case, s, self.timeout_s) for s in sections}
-        futures: dict[Any, str] = {
-            pool.schedule(run_section, args=(case, s), timeout=limits[s.id]): s.id for s in sections
-        }
-        for future in concurrent.futures.as_completed(futures):
-            yield outcome_of(futures[future], future, limits[futures[future]])
+        futures: dict[Any, tuple[str, float]] = {}
+        for s in sections:
+            limit_s = section_timeout(case, s, self.timeout_s)
+            futures[pool.schedule(run_section, args=(case, s), timeout=limit_s)] = (s.id, limit_s)
+        yield from collect(futures, capture)
 
 
 __all__ = ["LocalExecutor", "death_reason", "section_timeout"]

@@ -15,6 +15,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from railval.fmu.description import Interface
+from railval.fmu.log import LogRecord
 from railval.fmu.package import FmuPackage
 
 Reuse = Literal["fresh", "reset"]
@@ -78,13 +79,14 @@ class RawResult:
 
     ``terminated_at`` is the time at which the FMU asked to end the run
     (terminateSimulation), ``terminated_by`` the FMI function that said so; the grid
-    then ends at that time.
+    then ends at that time. ``log``: what the FMU logged during the run.
     """
 
     time: np.ndarray
     values: Mapping[str, np.ndarray]
     terminated_at: float | None = None
     terminated_by: str | None = None
+    log: LogRecord = field(default_factory=LogRecord)
 
 
 class Engine(ABC):

@@ -8,7 +8,6 @@ never inside the solver's right-hand side, and each CVode run leaks a few kB.
 
 from __future__ import annotations
 
-import collections
 import logging
 import sys
 from typing import Any
@@ -22,11 +21,11 @@ from railval.errors import FmuError, SimulationError
 from railval.fmu import binding
 from railval.fmu.description import Interface
 from railval.fmu.engine import Engine, RawResult, Reuse, RunSpec, register
+from railval.fmu.log import STATUSES as _STATUS
+from railval.fmu.log import FmuLog
 from railval.fmu.package import FmuPackage
 
 log = logging.getLogger(__name__)
-
-_STATUS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 
 
 def _text(value: Any) -> str:
@@ -45,14 +44,19 @@ class FmpyEngine(Engine):
         super().__init__(package, interface, reuse)
         self._instance: Any = None
         self._used = False
-        self.messages: collections.deque[str] = collections.deque(maxlen=8)
+        self.messages = FmuLog()  # of the current run (and an instantiation before it)
 
-    # -- FMU log messages, kept for error reports --------------------------------------
+    # -- FMU log messages: every run's, and the last ones in error reports -------------
     def _record(self, status: int, category: Any, message: Any) -> None:
         label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
         line = f"[{label}] {_text(category)}: {_text(message)}"
-        self.messages.append(line)
+        self.messages.append(status, line)
         log.debug("FMU: %s", line)
+
+    def _error_log(self) -> dict[str, Any]:
+        """A failed run's log for :class:`SimulationError`: its last lines in the
+        message, all it kept as ``fmu_log``; the log is clean for the next run."""
+        return {"log": self.messages.last(8), "fmu_log": self.messages.take()}
 
     def _logger(self) -> Any:
         if self.package.description.fmi_version.startswith("3"):
@@ -68,7 +72,6 @@ class FmpyEngine(Engine):
         if self._instance is not None and self._instance.component:
             return
         self.loaded()
-        self.messages.clear()
         try:
             binding.instantiate(self._instance, self.interface, self._logger())
         except FmuError:
@@ -84,7 +87,7 @@ class FmpyEngine(Engine):
                 "cause is a GUID/instantiation-token mismatch between modelDescription.xml "
                 "and the binary, or a missing licence",
                 path=self.package.path,
-                problems=list(self.messages),
+                problems=self.messages.last(8),
             ) from exc
         self._used = False
 
@@ -128,7 +131,6 @@ class FmpyEngine(Engine):
             inputs["time"] = spec.input_time
             for name, values in spec.input_values.items():
                 inputs[name] = values
-        self.messages.clear()
         # FMPy's CVode right-hand side is a ctypes callback: an FMI error raised inside it
         # reaches Python only as an "unraisable" exception; keep it to name the function.
         in_callback: list[FMICallException] = []
@@ -168,7 +170,7 @@ class FmpyEngine(Engine):
                 function=exc.function,
                 status=exc.status,
                 time=last_time[0],
-                log=list(self.messages),
+                **self._error_log(),
             ) from exc
         except Exception as exc:  # CVode failures and others come as bare Exception
             if in_callback:
@@ -178,13 +180,13 @@ class FmpyEngine(Engine):
                     function=first.function,
                     status=first.status,
                     time=last_time[0],
-                    log=list(self.messages),
+                    **self._error_log(),
                 ) from exc
             raise SimulationError(
                 f"simulation failed: {exc}",
                 function="simulate_fmu",
                 time=last_time[0],
-                log=list(self.messages),
+                **self._error_log(),
             ) from exc
         finally:
             sys.unraisablehook = previous_hook
@@ -208,6 +210,7 @@ class FmpyEngine(Engine):
             # FMPy ends the run without an error when the FMU asks to terminate
             terminated_at=end if early else None,
             terminated_by="simulate_fmu (FMU asked to terminate)" if early else None,
+            log=self.messages.take(),
         )
 
     def _feed_through(self, inputs: np.ndarray) -> None:

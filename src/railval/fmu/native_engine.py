@@ -227,7 +227,7 @@ class NativeEngine(FmpyEngine):
             function=function,
             time=time,
             status=status,
-            log=list(self.messages),
+            **self._error_log(),
         )
 
     def _initialize(self, spec: RunSpec, buf: np.ndarray) -> None:
@@ -312,7 +312,6 @@ class NativeEngine(FmpyEngine):
             )
         self._prepare()
         self._used = True
-        self.messages.clear()
         self._sundials_errors.clear()
         self.statistics = {}
         kernels = nk.KERNELS
@@ -347,7 +346,7 @@ class NativeEngine(FmpyEngine):
                 f"FMI call failed: {exc}",
                 function=function,
                 status=getattr(exc, "status", None),
-                log=list(self.messages),
+                **self._error_log(),
             ) from exc
         finally:
             del vr  # kept alive until here: the kernels read it through its address
@@ -355,7 +354,7 @@ class NativeEngine(FmpyEngine):
         values.update(zip(others, extra.values.T, strict=True))
         values = {n: values[n] for n in spec.outputs}
         if terminated is None:
-            return RawResult(times, values)
+            return RawResult(times, values, log=self.messages.take())
         # the samples up to the time the FMU ended the run (the last one recorded)
         keep = int(
             np.searchsorted(times, terminated.time + 1e-9 * max(1.0, terminated.time), side="right")
@@ -366,6 +365,7 @@ class NativeEngine(FmpyEngine):
             {n: v[:keep] for n, v in values.items()},
             terminated_at=terminated.time,
             terminated_by=terminated.function,
+            log=self.messages.take(),
         )
 
     # -- Co-Simulation ------------------------------------------------------------------

@@ -383,7 +383,7 @@ def root(t, y, gout, user):  # type: ignore[no-untyped-def]
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def me_loop(buf, mem, y, tret, targets, rows, out, out_vr, flags):  # type: ignore[no-untyped-def]
     """CVode to each target time; record outputs in ``out[rows[j]]`` when rows[j] >= 0.
 
@@ -437,7 +437,7 @@ def _set_inputs(h, buf, comp, nu, t):  # type: ignore[no-untyped-def]
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cs_loop(buf, start, stop, step, n_sub, i0, i1, out, out_vr, flags):  # type: ignore[no-untyped-def]
     """Communication steps of the output intervals i0 .. i1 - 1, up to ``stop``; inputs
     interpolated at each step's start (right-continuous at input discontinuities), and

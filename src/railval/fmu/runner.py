@@ -42,6 +42,7 @@ from railval.fmu.engine import (
     changes_off_grid,
     variable_communication_step,
 )
+from railval.fmu.log import LogRecord
 from railval.fmu.package import FmuPackage
 
 log = logging.getLogger(__name__)
@@ -130,6 +131,8 @@ class SimulationResult:
     terminated_at
         Time at which the FMU ended the run before the stop time (``strict=False``
         only), else ``None``. [s]
+    log
+        What the FMU logged through the FMI logger during the run.
     """
 
     signals: pd.DataFrame
@@ -138,6 +141,7 @@ class SimulationResult:
     interface: str = ""
     warnings: tuple[str, ...] = ()
     terminated_at: float | None = None
+    log: LogRecord = field(default_factory=LogRecord)
 
 
 def first_non_finite(raw: RawResult) -> tuple[str, float] | None:
@@ -454,6 +458,7 @@ class Fmu:
             interface=self.interface,
             warnings=tuple(warnings),
             terminated_at=terminated_at,
+            log=raw.log,
         )
 
     def _discrete_input_warnings(self, spec: RunSpec) -> list[str]:
@@ -526,7 +531,9 @@ class Fmu:
             "fmi3GetFloat64" if self.description.fmi_version.startswith("3") else ("fmi2GetReal")
         )
         if raw.time.size == 0:
-            raise SimulationError("the run returned no samples", function="simulate")
+            raise SimulationError(
+                "the run returned no samples", function="simulate", fmu_log=raw.log
+            )
         end = float(raw.time[-1])
         terminated_at = None
         if raw.terminated_at is not None or not math.isclose(
@@ -541,11 +548,18 @@ class Fmu:
                     else f"the run stopped early: last sample at {end:.6g} s",
                     function=raw.terminated_by or "simulate",
                     time=terminated_at,
+                    log=raw.log.lines[-8:],
+                    fmu_log=raw.log,
                 )
         bad = first_non_finite(raw)
         if bad is not None:
             raise SimulationError(
-                "non-finite output", variable=bad[0], time=bad[1], function=function
+                "non-finite output",
+                variable=bad[0],
+                time=bad[1],
+                function=function,
+                log=raw.log.lines[-8:],
+                fmu_log=raw.log,
             )
         return terminated_at
 

@@ -8,19 +8,31 @@
  *   fault 2  an endless loop in fmi2DoStep (the section hangs)
  *   fault 3  fmi2DoStep returns fmi2Error, with a log message
  *   fault 4  y1 becomes NaN
+ *   fault 5  exit(0) inside fmi2DoStep (the process ends "successfully")
+ *   fault 6  exit(3) inside fmi2DoStep
+ *   fault 7  abort() (SIGABRT)
+ *   fault 8  1 MB per step to stdout and to stderr (a model that floods the terminal)
+ *   fault 9  starts a child process (once) that sleeps 10 minutes, writes its pid to
+ *            stdout ("child pid N") and goes on healthy
+ *   fault 10 healthy, but logs a warning through the FMI logger at every step
+ *   fault 11 healthy, but slow: every step sleeps 2 ms (a section takes seconds of wall
+ *            time without loading the machine)
  *
  * Variables (value references):
  *   Real 0 speed                parameter [m/s]
- *   Real 1 fault                parameter (0 .. 4, as above)
+ *   Real 1 fault                parameter (0 .. 11, as above)
  *   Real 2 track.ws1.curvature  input [1/m]
  *   Real 3 track.ws2.curvature  input [1/m]
  *   Real 4 y1                   output [N]
  *   Real 5 y2                   output [N]
  */
+#define _DEFAULT_SOURCE /* fork, sleep, usleep (faults 9, 11) */
 #include <math.h>
 #include <signal.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
@@ -32,6 +44,7 @@ typedef struct {
     double t;
     fmi2CallbackFunctions cb;
     char name[64];
+    int forked;
 } F;
 
 #define Fc ((F *)c)
@@ -88,6 +101,7 @@ fmi2Status fmi2Reset(fmi2Component c)
     Fc->v[0] = 10.0;
     Fc->v[1] = fault;
     Fc->t = 0.0;
+    Fc->forked = 0;
     return fmi2OK;
 }
 
@@ -166,7 +180,31 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
                               "fault 3: the model diverged at t = %g s", Fc->t);
             return fmi2Error;
         }
+        if (fault == 5) exit(0);
+        if (fault == 6) exit(3);
+        if (fault == 7) abort();
+        if (fault == 8) {
+            static char block[1 << 20];
+            memset(block, 'x', sizeof block - 1);
+            block[sizeof block - 1] = '\n';
+            fwrite(block, 1, sizeof block, stdout);
+            fwrite(block, 1, sizeof block, stderr);
+        }
+        if (fault == 9 && !Fc->forked) {
+            pid_t child = fork();
+            if (child == 0) {
+                sleep(600);
+                _exit(0);
+            }
+            Fc->forked = 1;
+            printf("child pid %ld\n", (long)child);
+            fflush(stdout);
+        }
     }
+    if (fault == 11) usleep(2000);
+    if (fault == 10 && Fc->cb.logger)
+        Fc->cb.logger(Fc->cb.componentEnvironment, Fc->name, fmi2Warning, "warning",
+                      "fault 10: the wheel-rail contact left its table at t = %g s", Fc->t);
     outputs(Fc);
     return fmi2OK;
 }

@@ -1,0 +1,167 @@
+"""Ctrl-C and SIGTERM stop a run within 5 s at any moment, on the local pool and on Dask,
+also on a loaded machine: exit 130 / 143, no Dask log line and no traceback on the
+terminal, nothing left running (no process that carries the run's mark in its
+environment: workers, isolated children, what the FMU started) and nothing left in
+the run's temporary directory.
+
+The case: the faulty test FMU's slow mode (fault 11, 2 ms of sleep per step) in all 12
+sections, so that a run lasts seconds without loading the machine. The moments: 1 s in
+(starting: imports, FMU, workers or cluster), half a complete run's wall time (measured
+here first, with the same executor) and the start of the last section (its output
+capture file appears in the run's temporary directory).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from case_helpers import make_faulty_case
+
+pytestmark = pytest.mark.skipif(
+    not sys.platform.startswith("linux"), reason="reads /proc for the processes left"
+)
+
+EXECUTORS = {"pool": ["--workers", "2"], "dask": ["--dask-local", "2"]}
+BOUND_S = 5.0  # from the signal to railval's exit
+SECTIONS = [f"Z{z}S{k:02d}" for z in range(1, 5) for k in range(1, 4)]
+
+
+def _marked(mark: str) -> list[int]:
+    """Processes whose environment carries ``mark`` (railval and all its descendants)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            if mark.encode() in (entry / "environ").read_bytes():
+                state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+                if state != "Z":
+                    found.append(int(entry.name))
+        except OSError:
+            continue
+    return found
+
+
+def _start(folder: Path, executor: str, tmp: Path, mark: str) -> subprocess.Popen[str]:
+    tmp.mkdir(exist_ok=True)
+    env = {**os.environ, "TMPDIR": str(tmp), "COLUMNS": "200", "RAILVAL_TEST_MARK": mark}
+    command = [sys.executable, "-m", "railval.cli", "run", str(folder), "--no-save"]
+    return subprocess.Popen(
+        [*command, *EXECUTORS[executor]],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,  # its own process group, which a terminal signals whole
+    )
+
+
+@pytest.fixture(scope="module")
+def slow_case(tmp_path_factory: pytest.TempPathFactory, faulty_fmu: Path) -> Path:
+    folder = tmp_path_factory.mktemp("stop") / "slow"
+    return make_faulty_case(folder, faults=dict.fromkeys(SECTIONS, 11), fmu=faulty_fmu)
+
+
+@pytest.fixture(scope="module")
+def full_run_s(slow_case: Path, tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], float]:
+    """Wall time of a complete run per executor (measured on demand, once)."""
+    measured: dict[str, float] = {}
+
+    def measure(executor: str) -> float:
+        if executor not in measured:
+            tmp = tmp_path_factory.mktemp(f"full-{executor}")
+            began = time.monotonic()
+            process = _start(slow_case, executor, tmp, uuid.uuid4().hex)
+            output, _ = process.communicate(timeout=600)
+            assert process.returncode == 1, output  # healthy; only 2 quantities mapped
+            measured[executor] = time.monotonic() - began
+        return measured[executor]
+
+    return measure
+
+
+def _wait_for_section(tmp: Path, section: str, process: subprocess.Popen[str]) -> None:
+    """Until ``section`` has started (its output capture file exists: the pool's
+    railval-out-*/ or a Dask worker's railval-dask-*/output/)."""
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        if any(tmp.glob(f"railval-*/{section}.*.out")) or any(
+            tmp.glob(f"railval-*/output/{section}.*.out")
+        ):
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"section {section} did not start")
+
+
+def _burner() -> subprocess.Popen[bytes]:
+    """A CPU-bound process beside the run (the loaded machine)."""
+    return subprocess.Popen([sys.executable, "-c", "while True: pass"])
+
+
+CASES = [
+    (executor, moment, sig, loaded)
+    for executor in sorted(EXECUTORS)
+    for moment, sig, loaded in (
+        ("early", signal.SIGINT, False),  # starting: imports, FMU, workers or cluster
+        ("mid", signal.SIGINT, False),
+        ("late", signal.SIGINT, False),  # the last section
+        ("mid", signal.SIGTERM, False),
+        ("mid", signal.SIGINT, True),  # a CPU-bound process running beside it
+    )
+]
+
+
+@pytest.mark.parametrize(
+    ("executor", "moment", "sig", "loaded"),
+    CASES,
+    ids=[f"{e}-{m}-{s.name}{'-loaded' if ld else ''}" for e, m, s, ld in CASES],
+)
+def test_a_signal_stops_the_run_within_seconds_and_leaves_nothing(
+    slow_case: Path,
+    full_run_s: Callable[[str], float],
+    tmp_path: Path,
+    executor: str,
+    moment: str,
+    sig: signal.Signals,
+    loaded: bool,
+    request: pytest.FixtureRequest,
+) -> None:
+    if executor == "dask":
+        request.getfixturevalue("dask_available")
+    total = full_run_s(executor)
+    burner = _burner() if loaded else None
+    mark = uuid.uuid4().hex
+    try:
+        process = _start(slow_case, executor, tmp_path / "tmp", mark)
+        if moment == "late":
+            _wait_for_section(tmp_path / "tmp", SECTIONS[-1], process)
+        else:
+            time.sleep(1.0 if moment == "early" else 0.5 * total)
+        assert process.poll() is None, f"the run ended before the {moment} moment ({total:.1f} s)"
+        sent = time.monotonic()
+        os.killpg(process.pid, sig)  # as a terminal does: the whole process group
+        output, _ = process.communicate(timeout=60)
+        took = time.monotonic() - sent
+    finally:
+        if burner is not None:
+            burner.kill()
+            burner.wait()
+    assert took < BOUND_S, (took, output)
+    assert process.returncode == 128 + sig, output
+    assert ("terminated" if sig == signal.SIGTERM else "interrupted") in output
+    for noise in ("Traceback", "distributed.", "WARNING", "CancelledError"):
+        assert noise not in output, output
+    deadline = time.monotonic() + 2
+    while time.monotonic() < deadline and _marked(mark):
+        time.sleep(0.1)
+    assert _marked(mark) == [], "processes left running"
+    assert list((tmp_path / "tmp").iterdir()) == []
