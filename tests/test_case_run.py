@@ -465,7 +465,7 @@ def test_dead_worker_costs_its_section_only(
         result = runner.invoke(app, ["run", str(folder), "--workers", "2"], env={"COLUMNS": "300"})
         assert result.exit_code == 3, result.output
         assert (
-            "section Z2S01 could not be simulated: the worker process died with exit code 70"
+            "section Z2S01 could not be simulated: the FMU ended its process (exit status 70)"
             in result.output
         )
         assert "verdict: incomplete" in result.output

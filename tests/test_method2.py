@@ -132,7 +132,12 @@ def test_verdict_is_validated_exactly_when_all_normalised_at_most_one(
     seed: int, scale: float
 ) -> None:
     result = score(design_table(seed=seed, error_scale=scale), PROFILE)
-    all_within = all(s.normalised_mean <= 1 and s.normalised_std <= 1 for s in result.quantities)
+    # a value outside its plausible range never validates, however small its share
+    # (docs/method2.md; a wide error scale makes such values: seed 1808, scale 1.25)
+    all_within = all(
+        s.normalised_mean <= 1 and s.normalised_std <= 1 and not s.implausible
+        for s in result.quantities
+    )
     assert not result.errors
     assert (result.verdict == "validated") == all_within
     assert result.verdict in ("validated", "not validated")

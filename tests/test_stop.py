@@ -165,3 +165,158 @@ def test_a_signal_stops_the_run_within_seconds_and_leaves_nothing(
         time.sleep(0.1)
     assert _marked(mark) == [], "processes left running"
     assert list((tmp_path / "tmp").iterdir()) == []
+
+
+@pytest.mark.parametrize("executor", sorted(EXECUTORS))
+def test_a_signal_while_the_run_folder_is_written_leaves_no_run_folder(
+    tmp_path: Path, faulty_fmu: Path, executor: str, request: pytest.FixtureRequest
+) -> None:
+    """The last moment of a saved run, after the processing: SIGINT once railval has
+    started writing the bag (its temporary folder is in CASE/runs): exit 130 within 5 s,
+    no run folder, complete or partial, and nothing in the temporary directory."""
+    if executor == "dask":
+        request.getfixturevalue("dask_available")
+    folder = make_faulty_case(tmp_path / "case", faults={}, fmu=faulty_fmu)
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    mark = uuid.uuid4().hex
+    process = subprocess.Popen(
+        [sys.executable, "-m", "railval.cli", "run", str(folder), *EXECUTORS[executor]],
+        env={**os.environ, "TMPDIR": str(tmp), "RAILVAL_TEST_MARK": mark},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    runs = folder / "runs"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        if runs.is_dir() and any(p.name.startswith(".partial-") for p in runs.iterdir()):
+            break
+        time.sleep(0.01)
+    assert process.poll() is None, "the run ended before writing its folder"
+    sent = time.monotonic()
+    os.killpg(process.pid, signal.SIGINT)
+    output, _ = process.communicate(timeout=60)
+    assert time.monotonic() - sent < BOUND_S, output
+    assert process.returncode == 130, output
+    assert "Traceback" not in output
+    assert list(runs.iterdir()) == []
+    assert list(tmp.iterdir()) == []
+    assert _marked(mark) == []
+
+
+def test_a_signal_stops_a_run_on_an_existing_dask_cluster_and_releases_its_tasks(
+    slow_case: Path, tmp_path: Path, dask_available: None
+) -> None:
+    """`railval run --scheduler` on a scheduler and two workers started here: SIGINT half
+    way through ends railval within 5 s with 130; afterwards the scheduler holds none of
+    railval's tasks, and the workers' isolated FMU children are gone (the processes
+    left are the cluster's own)."""
+    import distributed
+
+    mark = uuid.uuid4().hex
+    env = {
+        **os.environ,
+        "DASK_DISTRIBUTED__WORKER__DAEMON": "False",
+        "RAILVAL_TEST_MARK": mark,
+        "TMPDIR": str(tmp_path),
+    }
+    address_file = tmp_path / "scheduler.json"
+    cluster = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "distributed.cli.dask_scheduler",
+                "--port",
+                "0",
+                "--scheduler-file",
+                str(address_file),
+                "--no-dashboard",
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not address_file.is_file():
+            time.sleep(0.1)
+        cluster.append(
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "distributed.cli.dask_worker",
+                    "--nworkers",
+                    "2",
+                    "--nthreads",
+                    "1",
+                    "--scheduler-file",
+                    str(address_file),
+                    "--no-dashboard",
+                ],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
+        with distributed.Client(scheduler_file=str(address_file), timeout=60) as client:
+            client.wait_for_workers(2, timeout=60)
+            address = client.scheduler.address
+            time.sleep(1.0)
+            own = set(_marked(mark))  # the scheduler, the nanny, its two workers
+            tmp = tmp_path / "run-tmp"
+            tmp.mkdir()
+            process = subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "railval.cli",
+                    "run",
+                    str(slow_case),
+                    "--no-save",
+                    "--scheduler",
+                    address,
+                ],
+                env={**os.environ, "TMPDIR": str(tmp), "COLUMNS": "200"},
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+                start_new_session=True,
+            )
+            # half way: six of the twelve sections started on the workers
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline and process.poll() is None:
+                if len(list(tmp_path.glob("railval-dask-*/output/*.out"))) >= 6:
+                    break
+                time.sleep(0.05)
+            assert process.poll() is None, "the run ended before half way"
+            sent = time.monotonic()
+            os.killpg(process.pid, signal.SIGINT)
+            output, _ = process.communicate(timeout=60)
+            took = time.monotonic() - sent
+            assert took < BOUND_S, (took, output)
+            assert process.returncode == 130, output
+            assert "Traceback" not in output and "distributed." not in output, output
+
+            def railval_tasks(dask_scheduler: object) -> int:
+                return sum(str(k).startswith("railval-") for k in dask_scheduler.tasks)  # type: ignore[attr-defined]
+
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline and (
+                client.run_on_scheduler(railval_tasks) or set(_marked(mark)) - own
+            ):
+                time.sleep(0.2)
+            assert client.run_on_scheduler(railval_tasks) == 0
+            assert set(_marked(mark)) - own == set(), "isolated FMU children left running"
+    finally:
+        for p in reversed(cluster):
+            p.terminate()
+        for p in reversed(cluster):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()

@@ -22,12 +22,22 @@ class _Held:
     signals: list[int] = []  # noqa: RUF012 - one process-wide list, by design
 
 
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT), raised where the program is.
+
+    A subclass, not ``KeyboardInterrupt`` itself: CPython marks a ``KeyboardInterrupt``
+    (exactly that type) that passes out of code a library runs through ``PyRun_*`` as
+    unhandled, even when railval catches it afterwards, and then ends the process by
+    SIGINT at exit instead of with railval's exit code 130 (seen: 1 run in 4 stopped
+    1 s in)."""
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised where the program is (the same clean stop as Ctrl-C)."""
 
 
 def _exception(signum: int) -> KeyboardInterrupt:
-    return Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+    return Terminated() if signum == signal.SIGTERM else Interrupted()
 
 
 def interrupt(signum: int) -> None:
@@ -40,8 +50,9 @@ def interrupt(signum: int) -> None:
 
 @contextlib.contextmanager
 def uninterrupted() -> Iterator[None]:
-    """Run the block whole: a signal held meanwhile is raised at its end (unless an
-    exception already leaves the block, which then goes on)."""
+    """Run the block whole: a signal held meanwhile is raised at its end, also when an
+    exception leaves the block (the user's stop decides the exit; the exception is its
+    context)."""
     _Held.depth += 1
     try:
         yield
@@ -53,4 +64,4 @@ def uninterrupted() -> Iterator[None]:
             raise _exception(signum)
 
 
-__all__ = ["Terminated", "interrupt", "uninterrupted"]
+__all__ = ["Interrupted", "Terminated", "interrupt", "uninterrupted"]

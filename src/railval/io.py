@@ -185,7 +185,10 @@ def atomic_directory(target: str | Path, *, replace: bool = False) -> Iterator[P
         else:
             os.replace(partial, target)
     except BaseException:
-        shutil.rmtree(partial, ignore_errors=True)
+        from railval.interrupts import uninterrupted
+
+        with uninterrupted():  # whole, even if Ctrl-C comes meanwhile
+            shutil.rmtree(partial, ignore_errors=True)
         raise
 
 
