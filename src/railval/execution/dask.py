@@ -129,6 +129,8 @@ def _precompile(fmu_path: Path, case: Case) -> None:
 
 
 def _uninstall(key: tuple[str, str]) -> None:
+    """Stop the isolated child of one Dask worker (at once: a section it still runs is
+    dropped) and remove its FMU copy."""
     import shutil
 
     entry = _ON_WORKER.pop(key, None)
@@ -142,9 +144,31 @@ def _uninstall(key: tuple[str, str]) -> None:
         shutil.rmtree(folder, ignore_errors=True)
 
 
-def _close_all() -> None:
-    for key in list(_ON_WORKER):
-        _uninstall(key)
+def _close_all(now: bool = True) -> None:
+    """End the isolated children of every Dask worker of this process (railval's
+    LocalCluster runs its workers as threads here), all together: with ``now`` (an
+    interruption) they are killed at once, with the processes their FMUs started; else
+    they end cleanly (their FMU instances freed) once they are idle.
+
+    Together, not one after the other: the children are forked by several threads, so
+    each may hold the pipe by which another one's end is seen (a fork between another's
+    pipe creation and its close), and joining one while the next still runs waited for
+    pebble's 3 s termination limit per child (measured: a 4 s stop, 3 s more per run)."""
+    import shutil
+
+    entries = [(key, _ON_WORKER.pop(key)) for key in list(_ON_WORKER)]
+    for _, (_, pool, folder, stop) in entries:
+        stop.set()
+        if now:
+            pool.stop()
+            end_fmu_processes(folder / "output", all_workers=True)
+        else:
+            pool.close()
+    for _, (package, pool, folder, _) in entries:
+        pool.join(timeout=5)
+        end_fmu_processes(folder / "output", all_workers=True)
+        package.close()
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def _plugin(data: bytes, digest: str, options: dict[str, Any]) -> Any:
@@ -302,13 +326,15 @@ class DaskExecutor:
             # railval's tasks cancelled and their futures released
             with uninterrupted():
                 if self.scheduler is None:
-                    _close_all()
+                    _close_all(now=True)
                 with contextlib.suppress(Exception):
                     client.cancel(list(futures), force=True)
                 futures.clear()
             raise
         finally:
             with uninterrupted():
+                if self.scheduler is None:
+                    _close_all(now=False)  # this process's children, all together
                 try:
                     client.unregister_worker_plugin(plugin.name)
                 except Exception:  # the cluster may be gone already; its workers clean up
