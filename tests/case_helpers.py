@@ -60,6 +60,15 @@ def make_case(base: Path, name: str, truth: str) -> Path:
     return synthesize_case(recipe, base / name).root
 
 
+def alive(pid: int) -> bool:
+    """True while process ``pid`` runs (Linux /proc; a zombie has ended)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
 def temp_leftovers() -> set[Path]:
     """railval's folders in the temporary directory (extracted FMUs, builds). Tests
     compare what is new after a run: another session's folders may come and go."""

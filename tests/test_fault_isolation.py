@@ -14,7 +14,14 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from case_helpers import FAULTY_SECTIONS, make_faulty_case, outputs, record_of, temp_leftovers
+from case_helpers import (
+    FAULTY_SECTIONS,
+    alive,
+    make_faulty_case,
+    outputs,
+    record_of,
+    temp_leftovers,
+)
 from railval.cli import app
 
 runner = CliRunner()
@@ -115,14 +122,6 @@ def _children(pid: int) -> set[int]:
     return found
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 def _start_hanging_run(
     tmp_path: Path, fmu: Path | None = None
 ) -> tuple[subprocess.Popen[str], Path, Path, set[int]]:
@@ -142,7 +141,7 @@ def _start_hanging_run(
     deadline = time.monotonic() + 90
     workers: set[int] = set()
     while time.monotonic() < deadline and process.poll() is None:
-        workers = {c for c in _children(process.pid) if _alive(c)}
+        workers = {c for c in _children(process.pid) if alive(c)}
         unpacked = list(private_tmp.glob("railval-fmu-*"))
         if len(workers) >= 2 and unpacked:
             break
@@ -171,7 +170,7 @@ def test_signal_stops_a_two_worker_run_promptly_and_leaves_nothing(
     assert not (folder / "runs").exists() or not any((folder / "runs").iterdir())
     assert list(private_tmp.iterdir()) == []
     time.sleep(0.5)
-    assert not [w for w in workers if _alive(w)]
+    assert not [w for w in workers if alive(w)]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG")
@@ -181,9 +180,9 @@ def test_workers_die_with_a_killed_main_process(tmp_path: Path, faulty_fmu: Path
     process.kill()
     process.communicate(timeout=30)
     deadline = time.monotonic() + 5
-    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+    while time.monotonic() < deadline and any(alive(w) for w in workers):
         time.sleep(0.1)
-    assert not [w for w in workers if _alive(w)]
+    assert not [w for w in workers if alive(w)]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
@@ -197,6 +196,6 @@ def test_a_second_ctrl_c_kills_at_once(tmp_path: Path, faulty_fmu: Path) -> None
     process.communicate(timeout=30)
     assert process.returncode == -signal.SIGINT  # killed, not the clean 130 (about 0.6 s)
     deadline = time.monotonic() + 5
-    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+    while time.monotonic() < deadline and any(alive(w) for w in workers):
         time.sleep(0.1)
-    assert not [w for w in workers if _alive(w)]
+    assert not [w for w in workers if alive(w)]

@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from case_helpers import make_faulty_case, outputs, record_of, temp_leftovers
+from case_helpers import alive, make_faulty_case, outputs, record_of, temp_leftovers
 from railval.fmu.log import HEAD, TAIL, FmuLog
 
 EXECUTORS = {"pool": ["--workers", "2"], "dask": ["--dask-local", "2"]}
@@ -104,14 +104,6 @@ def test_a_flooding_fmu_is_captured_bounded_and_kept_in_the_bag(
     assert sorted(p.name for p in (outputs(run) / "logs").iterdir()) == ["Z2S02.log"]
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("executor", sorted(EXECUTORS))
 def test_a_process_the_fmu_starts_ends_with_its_worker(
@@ -130,9 +122,9 @@ def test_a_process_the_fmu_starts_ends_with_its_worker(
     assert found, log
     child = int(found.group(1))
     deadline = time.monotonic() + 5
-    while time.monotonic() < deadline and _alive(child):
+    while time.monotonic() < deadline and alive(child):
         time.sleep(0.1)
-    assert not _alive(child), f"the FMU's child {child} outlived the run"
+    assert not alive(child), f"the FMU's child {child} outlived the run"
 
 
 def test_the_fmu_log_of_every_section_is_kept_and_counted(tmp_path: Path, faulty_fmu: Path) -> None:
@@ -156,6 +148,8 @@ def test_the_fmu_log_of_every_section_is_kept_and_counted(tmp_path: Path, faulty
     record = record_of(run)
     for sid in sections:
         assert record["section_logs"][sid]["fmu_log"] == {"WARNING": steps[sid]}, sid
+        assert record["section_logs"][sid]["warnings"] == steps[sid]
+        assert record["section_logs"][sid]["errors"] == 0
         log = (outputs(run) / "logs" / f"{sid}.log").read_text()
         assert f"== FMU log (FMI logger): {steps[sid]} WARNING ==" in log
         assert "left its table at t = 0.01 s" in log  # the first line, word for word

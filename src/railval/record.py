@@ -93,7 +93,8 @@ class RunRecord:
     relaxed_design_rules
         The seeds' design rules the profile relaxed.
     section_logs
-        Section id -> ``{"fmu_log": {status: lines}, "output_chars": n}`` for the
+        Section id -> ``{"fmu_log": {status: lines}, "warnings": n, "errors": n,
+        "output_chars": n}`` (errors: DISCARD, ERROR and FATAL lines) for the
         sections whose FMU logged something or wrote to stdout/stderr (their logs:
         ``outputs/logs/<section>.log``).
     """

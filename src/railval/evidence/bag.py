@@ -206,7 +206,12 @@ def run_record(result: RunResult, stamp: str) -> RunRecord:
         created_utc=stamp,
         relaxed_design_rules=list(result.method2.relaxed_design_rules),
         section_logs={
-            sid: {"fmu_log": dict(g.fmu_counts), "output_chars": len(g.output)}
+            sid: {
+                "fmu_log": dict(g.fmu_counts),
+                "warnings": g.warnings,
+                "errors": g.errors,
+                "output_chars": len(g.output),
+            }
             for sid, g in result.section_logs.items()
             if g.fmu_counts or g.output
         },

@@ -253,10 +253,8 @@ def render_report(root: Path, display: Mapping[str, dict[str, Any]] | None = Non
     fmu_logs = [
         {
             "section": sid,
-            "warnings": entry.get("fmu_log", {}).get("WARNING", 0),
-            "errors": sum(
-                entry.get("fmu_log", {}).get(k, 0) for k in ("DISCARD", "ERROR", "FATAL")
-            ),
+            "warnings": entry.get("warnings", 0),
+            "errors": entry.get("errors", 0),
             "output_chars": entry.get("output_chars", 0),
         }
         for sid, entry in sorted(logs.items())

@@ -99,7 +99,9 @@ class SectionLog:
     @property
     def errors(self) -> int:
         """FMU log lines with status DISCARD, ERROR or FATAL."""
-        return sum(self.fmu_counts.get(k, 0) for k in ("DISCARD", "ERROR", "FATAL"))
+        from railval.fmu.log import error_count
+
+        return error_count(self.fmu_counts)
 
     @property
     def empty(self) -> bool:

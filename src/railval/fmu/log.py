@@ -16,6 +16,12 @@ from dataclasses import dataclass, field
 HEAD = 200  # lines kept from the start of a run
 TAIL = 200  # lines kept from its end
 STATUSES = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
+ERRORS = ("DISCARD", "ERROR", "FATAL")  # the statuses counted as errors
+
+
+def error_count(counts: Mapping[str, int]) -> int:
+    """Lines logged with an error status (:data:`ERRORS`) in ``counts`` (status -> lines)."""
+    return sum(counts.get(s, 0) for s in ERRORS)
 
 
 @dataclass(frozen=True)
@@ -47,7 +53,7 @@ class LogRecord:
     @property
     def errors(self) -> int:
         """Lines logged with status DISCARD, ERROR or FATAL."""
-        return sum(self.counts.get(s, 0) for s in ("DISCARD", "ERROR", "FATAL"))
+        return error_count(self.counts)
 
 
 class FmuLog:
