@@ -181,3 +181,41 @@ def test_the_fmu_log_keeps_its_first_and_last_lines_and_counts_all() -> None:
     assert len(log) == 0 and log.take().lines == ()
     log.append(4, "fatal")
     assert log.last(8) == ["fatal"] and log.record().errors == 1
+
+
+def test_the_capture_keeps_each_section_apart_and_bounded(tmp_path: Path) -> None:
+    """OutputCapture in a process of its own: Python's and the C library's writes to
+    stdout and stderr land in the running section's file, what comes between sections
+    in the next one's, beyond 64 KiB only counted; sections "A" and "A.1" (ids may hold
+    dots) are told apart; the process's own stdout gets nothing."""
+    from railval.execution.capture import LIMIT_BYTES, read_output, section_worker
+
+    script = f"""
+import ctypes, os, sys
+from pathlib import Path
+from railval.execution.capture import OutputCapture
+c = OutputCapture(Path({str(tmp_path)!r}))
+print("before any section")
+c.begin("A")
+print("python stdout in A")
+sys.stderr.write("python stderr in A\\n")
+ctypes.CDLL(None).printf(b"C printf in A\\n")
+c.end()
+c.begin("A.1")
+os.write(2, b"y" * {LIMIT_BYTES + 1000})
+print(c.end())
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "" and done.stderr == ""
+    a = read_output(tmp_path, "A")
+    # each stream in order; between them the order depends on their buffering
+    assert sorted(a.splitlines()) == sorted(
+        ["before any section", "python stdout in A", "python stderr in A", "C printf in A"]
+    )
+    a1 = read_output(tmp_path, "A.1")
+    assert a1.startswith("y" * LIMIT_BYTES) and "y" * (LIMIT_BYTES + 1) not in a1
+    assert f"[railval] {LIMIT_BYTES + 1000:,} bytes of output in this section" in a1
+    assert section_worker(tmp_path, "A") == section_worker(tmp_path, "A.1") != os.getpid()

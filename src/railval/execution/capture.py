@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import glob
 import os
 import secrets
 import sys
@@ -63,8 +64,8 @@ class OutputCapture:
         os.dup2(write, 2)
         os.close(write)
         self._read = read
-        thread = threading.Thread(target=self._pump, name="railval-output", daemon=True)
-        thread.start()
+        self._thread = threading.Thread(target=self._pump, name="railval-output", daemon=True)
+        self._thread.start()
 
     # -- the draining thread -----------------------------------------------------------
     def _pump(self) -> None:
@@ -101,9 +102,12 @@ class OutputCapture:
             self._kept += len(part)
             if self._file is None:
                 self._early += part
-            else:
+                return
+            try:
                 self._file.write(part)  # type: ignore[attr-defined]
                 self._file.flush()  # type: ignore[attr-defined]
+            except OSError:  # a full disk: the output is counted, no longer kept
+                self._kept = LIMIT_BYTES
 
     def _sync(self, timeout_s: float = 10.0) -> None:
         """Wait until everything written so far has passed the thread."""
@@ -111,8 +115,13 @@ class OutputCapture:
             with contextlib.suppress(Exception):
                 stream.flush()
         _flush_c_stdio()
+        if not self._thread.is_alive():
+            return
         self._synced.clear()
-        os.write(1, self._marker)
+        try:
+            os.write(1, self._marker)
+        except OSError:  # the FMU closed or replaced stdout: nothing to wait for
+            return
         self._synced.wait(timeout_s)
 
     # -- sections ----------------------------------------------------------------------
@@ -149,8 +158,13 @@ class OutputCapture:
 
 def section_file(folder: Path, section: str) -> Path | None:
     """The capture file of ``section`` (``None`` while it has not started)."""
-    found = sorted(folder.glob(f"{section}.*.out"), key=lambda p: p.stat().st_mtime)
-    return found[-1] if found else None
+    # exactly <section>.<pid>.out: ids may hold dots ("A" and "A.1" are two sections)
+    found = [
+        p
+        for p in folder.glob(f"{glob.escape(section)}.*.out")
+        if p.name[len(section) + 1 : -len(".out")].isdigit()
+    ]
+    return max(found, key=lambda p: p.stat().st_mtime) if found else None
 
 
 def section_worker(folder: Path, section: str) -> int | None:
