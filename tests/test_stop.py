@@ -117,6 +117,11 @@ CASES = [
         ("mid", signal.SIGTERM, False),
         ("mid", signal.SIGINT, True),  # a CPU-bound process running beside it
     )
+] + [
+    # while the LocalCluster starts (its scratch folder has just been made), with a
+    # CPU-bound process beside it: CI once caught a stop there that let the half-started
+    # cluster log on while railval exited
+    ("dask", "cluster", signal.SIGTERM, True)
 ]
 
 
@@ -144,6 +149,12 @@ def test_a_signal_stops_the_run_within_seconds_and_leaves_nothing(
         process = _start(slow_case, executor, tmp_path / "tmp", mark)
         if moment == "late":
             _wait_for_section(tmp_path / "tmp", SECTIONS[-1], process)
+        elif moment == "cluster":
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline and process.poll() is None:
+                if any((tmp_path / "tmp").glob("railval-dask-scratch-*")):
+                    break
+                time.sleep(0.01)
         else:
             time.sleep(1.0 if moment == "early" else 0.5 * total)
         assert process.poll() is None, f"the run ended before the {moment} moment ({total:.1f} s)"

@@ -392,26 +392,33 @@ def connect(
         scratch = Path(tempfile.mkdtemp(prefix="railval-dask-scratch-"))
         config["temporary-directory"] = str(scratch)
     with _dask_logs_as_verbose_as_railval(), _removed_after(scratch):
+        client = None
         with dask.config.set(config):
             try:
-                if scheduler is None:
-                    cluster = distributed.LocalCluster(
-                        n_workers=local_workers,
-                        threads_per_worker=1,
-                        processes=not dispatch_only,
-                        # no dashboard; the HTTP servers that Dask starts anyway (health,
-                        # metrics, info pages) listen on this machine only, not on its
-                        # network address
-                        dashboard_address=None,
-                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                        worker_dashboard_address="127.0.0.1:0",
-                        silence_logs=40,  # logging.ERROR
-                    )
-                client = distributed.Client(cluster or scheduler, timeout=30)
+                # whole: a signal while the cluster starts is raised once it exists, so
+                # that it is closed (else it went on starting, and logging, while railval
+                # exited)
+                with uninterrupted():
+                    if scheduler is None:
+                        cluster = distributed.LocalCluster(
+                            n_workers=local_workers,
+                            threads_per_worker=1,
+                            processes=not dispatch_only,
+                            # no dashboard; the HTTP servers that Dask starts anyway
+                            # (health, metrics, info pages) listen on this machine only,
+                            # not on its network address
+                            dashboard_address=None,
+                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                            worker_dashboard_address="127.0.0.1:0",
+                            silence_logs=40,  # logging.ERROR
+                        )
+                    client = distributed.Client(cluster or scheduler, timeout=30)
             except OSError as exc:
-                if cluster is not None:
-                    cluster.close()
+                _close_quietly(client, cluster)
                 raise InputError(f"cannot reach the Dask scheduler: {exc}") from exc
+            except BaseException:
+                _close_quietly(client, cluster)
+                raise
         stopped = False
         try:
             yield client
@@ -419,20 +426,25 @@ def connect(
             stopped = True
             raise
         finally:
-            # after an interruption: within seconds, and without Dask's complaints
-            # about the tasks it had to cancel (shown with -v)
             with uninterrupted():
                 if not stopped:
                     client.close()
                     if cluster is not None:
                         cluster.close()
                 else:
-                    with _quiet_unless_verbose(True):
-                        with contextlib.suppress(Exception):
-                            client.close(timeout=STOP_TIMEOUT_S)
-                        if cluster is not None:
-                            with contextlib.suppress(Exception):
-                                cluster.close(timeout=STOP_TIMEOUT_S)
+                    _close_quietly(client, cluster)
+
+
+def _close_quietly(client: Any, cluster: Any) -> None:
+    """After an interruption or a failure: close what was started within seconds, and
+    without Dask's complaints about what it had to cancel (shown with -v)."""
+    with uninterrupted(), _quiet_unless_verbose(True):
+        if client is not None:
+            with contextlib.suppress(Exception):
+                client.close(timeout=STOP_TIMEOUT_S)
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                cluster.close(timeout=STOP_TIMEOUT_S)
 
 
 @contextlib.contextmanager
@@ -473,7 +485,9 @@ def _dask_logs_as_verbose_as_railval() -> Iterator[None]:
     ``distributed`` sets its loggers to INFO when imported; its records then reach the
     handlers of the root logger (``railval``'s CLI configures one at WARNING, INFO with
     ``-v``), which printed some 60 lines of cluster start-up and shut-down with every
-    ``--dask-local`` run. Restored afterwards."""
+    ``--dask-local`` run. Restored afterwards; not after an interruption (Ctrl-C,
+    SIGTERM): then, unless railval is verbose, Dask stays silent, since what is left of a
+    cluster may still log while the process ends."""
     logger = logging.getLogger("distributed")
     before = logger.level
     wanted = logging.getLogger().getEffectiveLevel()
@@ -481,7 +495,16 @@ def _dask_logs_as_verbose_as_railval() -> Iterator[None]:
         logger.setLevel(wanted)
     try:
         yield
-    finally:
+    except KeyboardInterrupt:
+        if wanted > logging.INFO:
+            logger.setLevel(logging.CRITICAL + 1)
+            raise
+        logger.setLevel(before)
+        raise
+    except BaseException:
+        logger.setLevel(before)
+        raise
+    else:
         logger.setLevel(before)
 
 
