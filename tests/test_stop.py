@@ -234,14 +234,14 @@ def test_a_signal_stops_a_run_on_an_existing_dask_cluster_and_releases_its_tasks
         "TMPDIR": str(tmp_path),
     }
     address_file = tmp_path / "scheduler.json"
-    cluster = [
-        subprocess.Popen(
+
+    def dask_cli(program: str, *args: str) -> subprocess.Popen[bytes]:
+        return subprocess.Popen(
             [
                 sys.executable,
                 "-m",
-                "distributed.cli.dask_scheduler",
-                "--port",
-                "0",
+                f"distributed.cli.{program}",
+                *args,
                 "--scheduler-file",
                 str(address_file),
                 "--no-dashboard",
@@ -250,30 +250,13 @@ def test_a_signal_stops_a_run_on_an_existing_dask_cluster_and_releases_its_tasks
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-    ]
+
+    cluster = [dask_cli("dask_scheduler", "--port", "0")]
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and not address_file.is_file():
             time.sleep(0.1)
-        cluster.append(
-            subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "distributed.cli.dask_worker",
-                    "--nworkers",
-                    "2",
-                    "--nthreads",
-                    "1",
-                    "--scheduler-file",
-                    str(address_file),
-                    "--no-dashboard",
-                ],
-                env=env,
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
-            )
-        )
+        cluster.append(dask_cli("dask_worker", "--nworkers", "2", "--nthreads", "1"))
         with distributed.Client(scheduler_file=str(address_file), timeout=60) as client:
             client.wait_for_workers(2, timeout=60)
             address = client.scheduler.address

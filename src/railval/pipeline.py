@@ -122,7 +122,7 @@ def execute(
             raise o.error
     runs = {sid: o.run for sid, o in outcomes.items() if o.run is not None}
     if failures and not runs:
-        lines = [_reason(o) for o in sorted(failures, key=lambda o: o.section)]
+        lines = [o.cause for o in sorted(failures, key=lambda o: o.section)]
         if all(o.failure == "input" for o in failures) and failures[0].error is not None:
             if len({o.reason for o in failures}) == 1:
                 raise failures[0].error
@@ -134,7 +134,7 @@ def execute(
             + "\n".join(f"  - {line}" for line in lines)
         )
     logs = {s.id: section_log(outcomes[s.id]) for s in case.sections if s.id in outcomes}
-    return runs, {o.section: _reason(o) for o in failures}, logs
+    return runs, {o.section: o.cause for o in failures}, logs
 
 
 def log_summary(logs: dict[str, SectionLog], saved: bool) -> list[str]:
@@ -164,11 +164,6 @@ def log_summary(logs: dict[str, SectionLog], saved: bool) -> list[str]:
             f"({shown}); {where}"
         )
     return lines
-
-
-def _reason(outcome: SectionOutcome) -> str:
-    prefix = f"section {outcome.section}: "
-    return outcome.reason.removeprefix(prefix)
 
 
 def run_case(

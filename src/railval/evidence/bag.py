@@ -207,7 +207,7 @@ def run_record(result: RunResult, stamp: str) -> RunRecord:
         relaxed_design_rules=list(result.method2.relaxed_design_rules),
         section_logs={
             sid: {
-                "fmu_log": dict(g.fmu_counts),
+                "fmu_log": g.fmu_counts,
                 "warnings": g.warnings,
                 "errors": g.errors,
                 "output_chars": len(g.output),

@@ -15,12 +15,15 @@ each section isolated in a child process of its Dask worker).
 from __future__ import annotations
 
 from collections.abc import Callable, Generator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, Protocol
+from typing import TYPE_CHECKING, Literal, Protocol
 
 from railval.case import Case, Section
 from railval.simulation import SectionRun
+
+if TYPE_CHECKING:
+    from railval.fmu.log import LogRecord
 
 Failure = Literal["input", "simulation", "worker", "timeout", "unexpected"]
 
@@ -63,22 +66,25 @@ class SectionOutcome:
         """True when the section was simulated."""
         return self.run is not None
 
+    @property
+    def cause(self) -> str:
+        """The reason without its ``section ID: `` prefix (``""`` when ok)."""
+        return self.reason.removeprefix(f"section {self.section}: ")
+
 
 @dataclass(frozen=True)
 class SectionLog:
-    """What a section's run said besides its outputs: the FMU's log lines (FMI logger),
-    what its process wrote to stdout/stderr, and the failure's reason. Kept for every
-    section in the run folder (``outputs/logs/<section>.log``) and counted in the
-    run's summary.
+    """What a section's run said besides its outputs: the FMU's log (FMI logger), what
+    its process wrote to stdout/stderr, and the failure's reason. Kept for every section
+    in the run folder (``outputs/logs/<section>.log``) and counted in the run's summary.
 
     Attributes
     ----------
     section
         Section id.
-    fmu_lines
-        The FMU's log lines that were kept (:mod:`railval.fmu.log`).
-    fmu_counts
-        FMI status -> lines logged with it (all of them).
+    fmu_log
+        What the FMU logged (:class:`railval.fmu.log.LogRecord`), ``None`` when not known
+        (a worker that died).
     output
         The captured stdout/stderr (bounded, with a note where more was written).
     failure
@@ -86,22 +92,24 @@ class SectionLog:
     """
 
     section: str
-    fmu_lines: tuple[str, ...] = ()
-    fmu_counts: dict[str, int] = field(default_factory=dict)
+    fmu_log: LogRecord | None = None
     output: str = ""
     failure: str = ""
 
     @property
+    def fmu_counts(self) -> dict[str, int]:
+        """FMI status -> lines the FMU logged with it (all of them)."""
+        return dict(self.fmu_log.counts) if self.fmu_log is not None else {}
+
+    @property
     def warnings(self) -> int:
         """FMU log lines with status WARNING."""
-        return self.fmu_counts.get("WARNING", 0)
+        return self.fmu_log.warnings if self.fmu_log is not None else 0
 
     @property
     def errors(self) -> int:
         """FMU log lines with status DISCARD, ERROR or FATAL."""
-        from railval.fmu.log import error_count
-
-        return error_count(self.fmu_counts)
+        return self.fmu_log.errors if self.fmu_log is not None else 0
 
     @property
     def empty(self) -> bool:
@@ -115,7 +123,7 @@ class SectionLog:
         ]
         counts = ", ".join(f"{n} {status}" for status, n in sorted(self.fmu_counts.items()))
         parts.append(f"\n== FMU log (FMI logger): {counts or 'nothing'} ==")
-        parts.extend(self.fmu_lines)
+        parts.extend(self.fmu_log.lines if self.fmu_log is not None else ())
         parts.append("\n== FMU process output (stdout and stderr) ==")
         parts.append(self.output.rstrip("\n") if self.output else "(nothing)")
         return "\n".join(parts) + "\n"
@@ -126,13 +134,7 @@ def section_log(outcome: SectionOutcome) -> SectionLog:
     record = outcome.run.fmu_log if outcome.run is not None else None
     if record is None and outcome.error is not None:
         record = getattr(outcome.error, "fmu_log", None)
-    return SectionLog(
-        outcome.section,
-        tuple(record.lines) if record is not None else (),
-        dict(record.counts) if record is not None else {},
-        outcome.output,
-        outcome.reason.removeprefix(f"section {outcome.section}: ") if not outcome.ok else "",
-    )
+    return SectionLog(outcome.section, record, outcome.output, outcome.cause)
 
 
 Progress = Callable[[str], None]

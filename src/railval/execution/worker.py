@@ -121,14 +121,17 @@ _SIGNAL_CAUSES = {
 }
 
 
+def _signal_name(signum: int) -> str:
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return "unknown signal"
+
+
 def death_reason(exitcode: int | None) -> str:
     """``signal 11 (SIGSEGV)`` or ``exit code 70``: how a worker process ended."""
     if exitcode is not None and exitcode < 0:
-        try:
-            name = signal.Signals(-exitcode).name
-        except ValueError:
-            name = "unknown signal"
-        return f"signal {-exitcode} ({name})"
+        return f"signal {-exitcode} ({_signal_name(-exitcode)})"
     return f"exit code {exitcode}"
 
 
@@ -137,10 +140,10 @@ def ended_reason(sid: str, exitcode: int | None) -> str:
     signal), in the words an engineer needs: a crash by signal, or the FMU ending its
     process (``exit()`` inside the FMU, which no FMU may call)."""
     if exitcode is not None and exitcode < 0:
-        how = death_reason(exitcode)
-        cause = _SIGNAL_CAUSES.get(how.split("(")[-1].rstrip(")"), "")
+        cause = _SIGNAL_CAUSES.get(_signal_name(-exitcode), "")
         return (
-            f"section {sid}: the worker process died with {how} while simulating it"
+            f"section {sid}: the worker process died with {death_reason(exitcode)} while "
+            "simulating it"
             + (f" ({cause})" if cause else "")
             + "; a new worker took over the other sections"
         )
@@ -180,10 +183,9 @@ def outcome_of(sid: str, future: Any, limit_s: float) -> SectionOutcome:
 
 def _gone(pid: int) -> bool:
     """True when process ``pid`` has ended (a zombie counts as ended)."""
-    stat = Path(f"/proc/{pid}/stat")
     if sys.platform.startswith("linux"):
         try:
-            return stat.read_text().rsplit(")", 1)[1].split()[0] in ("Z", "X")
+            return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] in ("Z", "X")
         except (OSError, IndexError):
             return True
     try:
@@ -255,16 +257,15 @@ def collect(
             )
 
 
-def end_fmu_processes(capture: Path, *, all_workers: bool = False) -> list[int]:
+def end_fmu_processes(capture: Path, *, all_workers: bool = False) -> None:
     """End the processes that the FMU started in workers that have ended (all
     registered workers with ``all_workers``, once the pool is closed): each worker leads
     a process group (:func:`init_worker`), which the FMU's children inherit; the group
-    is sent SIGKILL. Returns the worker pids whose groups were ended. (A process that
+    is sent SIGKILL. (A process that
     left the group, with setsid(), is beyond this; on platforms without process groups
     nothing is done.)"""
     if not hasattr(os, "killpg"):
-        return []
-    ended = []
+        return
     for entry in capture.glob("worker.*"):
         try:
             pid = int(entry.name.split(".", 1)[1])
@@ -276,5 +277,3 @@ def end_fmu_processes(capture: Path, *, all_workers: bool = False) -> list[int]:
             os.killpg(pid, signal.SIGKILL)
         with contextlib.suppress(OSError):
             entry.unlink()
-        ended.append(pid)
-    return ended
