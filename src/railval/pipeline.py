@@ -19,7 +19,7 @@ import json
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,7 +30,14 @@ from railval.case import Case, CaseCheck, CaseError, check_case, load_case, read
 from railval.characteristic import SectionTraces, SectionValues, assemble, section_values
 from railval.display import section_display
 from railval.errors import InputError, SimulationError
-from railval.execution import Executor, SectionLog, SectionOutcome, make_executor, section_log
+from railval.execution import (
+    Executor,
+    Job,
+    SectionLog,
+    SectionOutcome,
+    make_executor,
+    section_log,
+)
 from railval.method2 import Method2Result, score
 from railval.record import RunSettings
 from railval.simulation import SectionRun, prepare_fmu
@@ -118,16 +125,11 @@ def load_and_check(folder: Path) -> tuple[Case, Path, CaseCheck]:
     return case, fmu_path, check
 
 
-def execute(
-    case: Case,
-    fmu_path: Path,
-    executor: Executor,
-    progress: Callable[[str], None] | None = None,
-    on_run: Callable[[SectionRun], None] | None = None,
+def settle(
+    case: Case, outcomes: dict[str, SectionOutcome]
 ) -> tuple[dict[str, SectionRun], dict[str, str], dict[str, SectionLog]]:
-    """Every section's run, the reason of each section that failed and every section's
-    log (:class:`~railval.execution.SectionLog`); ``on_run`` is called with each run as
-    it arrives (before ``progress``).
+    """A case's runs, the reason of each section that failed and every section's log
+    (:class:`~railval.execution.SectionLog`), from its sections' outcomes.
 
     A run goes on past failed sections (their reasons become findings of the verdict,
     which is then ``incomplete``), but not when no section could run at all.
@@ -140,15 +142,6 @@ def execute(
     SimulationError
         No section ran (all failures listed).
     """
-    outcomes: dict[str, SectionOutcome] = {}
-    # closing: an interruption here stops the executor's workers at once
-    with contextlib.closing(executor.run(case, fmu_path, case.sections)) as stream:
-        for outcome in stream:
-            outcomes[outcome.section] = outcome
-            if on_run and outcome.run is not None:
-                on_run(outcome.run)
-            if progress:
-                progress(outcome.section)
     failures = [o for o in outcomes.values() if not o.ok]
     for o in failures:
         if o.failure == "unexpected" and o.error is not None:
@@ -209,83 +202,154 @@ def run_case(
     check: CaseCheck | None = None,
 ) -> RunResult:
     """Simulate, process and score a checked case (see :func:`load_and_check`)."""
+    tell = None if progress is None else (lambda _job, section: progress(section))
+    return run_cases([case], fmu_path, settings, tell, executor=executor, checks=[check])[0]
+
+
+def run_cases(
+    cases: Sequence[Case],
+    fmu_path: Path,
+    settings: RunSettings | None = None,
+    progress: Callable[[int, str], None] | None = None,
+    *,
+    executor: Executor | None = None,
+    checks: Sequence[CaseCheck | None] | None = None,
+    on_result: Callable[[int, RunResult], RunResult] | None = None,
+) -> list[RunResult]:
+    """Simulate, process and score checked cases that share an FMU and its options (a
+    sweep's variants: the case with other start values), every case's sections on one
+    executor at once; each case's result equals its own :func:`run_case`.
+
+    ``progress(i, section)`` as each section of case ``i`` arrives; ``on_result(i,
+    result)`` as soon as case ``i``'s last section is processed (while the workers go
+    on with the others' sections), returning what to keep of it (a sweep archives the
+    result and keeps it without its signals). ``checks``: each case's
+    :class:`~railval.case.CaseCheck`, whose warnings the result keeps.
+
+    Raises
+    ------
+    InputError, SimulationError
+        As :func:`settle`, for the first case none of whose sections ran.
+    """
     settings = settings or RunSettings()
     executor = executor or make_executor(
         settings.workers,
-        len(case.sections),
+        sum(len(c.sections) for c in cases),
         settings.section_timeout_s,
         scheduler=settings.scheduler,
         dask_local=settings.dask_local,
     )
-    sections = {s.id: s for s in case.sections}
-    values: dict[str, SectionValues] = {}
-    display: dict[str, dict[str, Any]] = {}
-    processing_s = 0.0
+    runs = [_CaseRun(case, settings) for case in cases]
+    results: list[RunResult | None] = [None] * len(cases)
+    began = time.perf_counter()
 
-    def process(run: SectionRun) -> None:
-        # in railval's process, while the workers simulate the next sections; a
-        # processing error (e.g. a measured file's problem) stops the run as before
-        nonlocal processing_s
+    def finish(i: int) -> None:
+        check = checks[i] if checks is not None else None
+        result = runs[i].result(fmu_path, executor, began, check)
+        results[i] = on_result(i, result) if on_result is not None else result
+        runs[i] = _CaseRun(cases[i], settings)  # its signals no longer held here
+
+    for i, case in enumerate(cases):
+        if not case.sections:
+            finish(i)
+    jobs = [Job(case, case.sections) for case in cases]
+    # closing: an interruption here stops the executor's workers at once
+    with contextlib.closing(executor.run(fmu_path, jobs)) as stream:
+        for i, outcome in stream:
+            runs[i].take(outcome)
+            if progress:
+                progress(i, outcome.section)
+            if len(runs[i].outcomes) == len(cases[i].sections):
+                finish(i)
+    return [r for r in results if r is not None]
+
+
+class _CaseRun:
+    """One case's sections as they arrive: each processed at once (in railval's process,
+    while the workers simulate the next), then scored as a whole (:meth:`result`)."""
+
+    def __init__(self, case: Case, settings: RunSettings) -> None:
+        self.case = case
+        self.settings = settings
+        self.sections = {s.id: s for s in case.sections}
+        self.outcomes: dict[str, SectionOutcome] = {}
+        self.values: dict[str, SectionValues] = {}
+        self.display: dict[str, dict[str, Any]] = {}
+        self.processing_s = 0.0
+
+    def take(self, outcome: SectionOutcome) -> None:
+        """Keep a section's outcome and process its run (a processing error, e.g. a
+        measured file's problem, stops the run)."""
+        self.outcomes[outcome.section] = outcome
+        run = outcome.run
+        if run is None:
+            return
         began = time.perf_counter()
-        section = sections[run.section]
+        section = self.sections[run.section]
         # the report's plot data only where a report will be written (a saved run)
-        traces = SectionTraces() if settings.save else None
-        values[run.section] = section_values(
-            case, section, run, read_measured(case, section), traces
+        traces = SectionTraces() if self.settings.save else None
+        self.values[run.section] = section_values(
+            self.case, section, run, read_measured(self.case, section), traces
         )
         if traces is not None:
-            display[run.section] = section_display(traces)
-        processing_s += time.perf_counter() - began
+            self.display[run.section] = section_display(traces)
+        self.processing_s += time.perf_counter() - began
 
-    began = time.perf_counter()
-    runs, failed, logs = execute(case, fmu_path, executor, progress, process)
-    simulated_at = time.perf_counter()
-    table, messages = assemble(case, values)
-    processed_at = time.perf_counter()
-    result = score(table, case.profile, failed)
-    scored_at = time.perf_counter()
-    # with sections missing, every selection would be incomplete: no robustness line
-    robust = verdict_robustness(table, case.profile, settings) if not failed else []
-    robust_at = time.perf_counter()
-    simulated = {
-        sid: pd.DataFrame(r.outputs, index=pd.Index(r.time, name="time")) for sid, r in runs.items()
-    }
-    units: dict[str, str] = {}
-    for r in runs.values():
-        units.update(r.units)
-    fmu_messages = [w for s in case.sections if s.id in runs for w in runs[s.id].warnings]
-    check_messages = check.warnings if check is not None else []
-    messages = list(
-        dict.fromkeys(
-            [*fmu_messages, *log_summary(logs, settings.save), *check_messages, *messages]
+    def result(
+        self, fmu_path: Path, executor: Executor, began: float, check: CaseCheck | None
+    ) -> RunResult:
+        """Score the case once every section has arrived (``began``: when the executor
+        started)."""
+        case, settings = self.case, self.settings
+        simulated_at = time.perf_counter()
+        runs, failed, logs = settle(case, self.outcomes)
+        table, messages = assemble(case, self.values)
+        processed_at = time.perf_counter()
+        result = score(table, case.profile, failed)
+        scored_at = time.perf_counter()
+        # with sections missing, every selection would be incomplete: no robustness line
+        robust = verdict_robustness(table, case.profile, settings) if not failed else []
+        robust_at = time.perf_counter()
+        simulated = {
+            sid: pd.DataFrame(r.outputs, index=pd.Index(r.time, name="time"))
+            for sid, r in runs.items()
+        }
+        units: dict[str, str] = {}
+        for r in runs.values():
+            units.update(r.units)
+        fmu_messages = [w for s in case.sections if s.id in runs for w in runs[s.id].warnings]
+        check_messages = check.warnings if check is not None else []
+        messages = list(
+            dict.fromkeys(
+                [*fmu_messages, *log_summary(logs, settings.save), *check_messages, *messages]
+            )
         )
-    )
-    return RunResult(
-        case,
-        table,
-        result,
-        simulated,
-        tuple(messages),
-        Timings(
-            simulation_s=simulated_at - began,
-            processing_s=processing_s + processed_at - simulated_at,
-            scoring_s=scored_at - processed_at,
-            robustness_s=robust_at - scored_at,
-            fmu_wall_s=sum(r.wall_s for r in runs.values()),
-        ),
-        engine_used=", ".join(sorted({r.engine for r in runs.values()})),
-        robustness=tuple(robust),
-        units=units,
-        fmu_path=fmu_path,
-        settings=settings,
-        failed_sections=failed,
-        executor=executor.name,
-        workers=int(getattr(executor, "workers", 1)),
-        start_method=getattr(executor, "start_method", ""),
-        display=display,
-        section_logs=logs,
-        solver=solver_groups([runs[s.id] for s in case.sections if s.id in runs]),
-    )
+        return RunResult(
+            case,
+            table,
+            result,
+            simulated,
+            tuple(messages),
+            Timings(
+                simulation_s=simulated_at - began,
+                processing_s=self.processing_s + processed_at - simulated_at,
+                scoring_s=scored_at - processed_at,
+                robustness_s=robust_at - scored_at,
+                fmu_wall_s=sum(r.wall_s for r in runs.values()),
+            ),
+            engine_used=", ".join(sorted({r.engine for r in runs.values()})),
+            robustness=tuple(robust),
+            units=units,
+            fmu_path=fmu_path,
+            settings=settings,
+            failed_sections=failed,
+            executor=executor.name,
+            workers=int(getattr(executor, "workers", 1)),
+            start_method=getattr(executor, "start_method", ""),
+            display=self.display,
+            section_logs=logs,
+            solver=solver_groups([runs[s.id] for s in case.sections if s.id in runs]),
+        )
 
 
 def solver_groups(runs: list[SectionRun]) -> tuple[dict[str, Any], ...]:

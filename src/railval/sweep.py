@@ -26,7 +26,7 @@ from typing import Any
 
 from railval.case import Case
 from railval.errors import InputError
-from railval.pipeline import RunResult, run_case
+from railval.pipeline import RunResult, run_cases
 from railval.record import RunSettings
 
 
@@ -205,21 +205,53 @@ def check_variants(case: Case, fmu: Any, chosen: Sequence[Variant]) -> None:
         raise InputError("the sweep cannot run", problems=list(dict.fromkeys(problems)))
 
 
-def run_variant(
+def variant_case(case: Case, variant: Variant) -> Case:
+    """The case with the variant's start values (the others as the case has them)."""
+    return dataclasses.replace(case, start_values={**case.start_values, **variant.values})
+
+
+def run_variants(
     case: Case,
     fmu_path: Path,
-    variant: Variant,
+    chosen: Sequence[Variant],
     settings: RunSettings,
-    save: Callable[[RunResult], Path] | None = None,
-    progress: Callable[[str], None] | None = None,
+    *,
     check: Any = None,
-) -> VariantRun:
-    """One variant through the whole chain, as ``railval run`` runs a case with those
-    start values (and archived by ``save`` when given); ``check``: the case's
-    :class:`~railval.case.CaseCheck`, whose warnings the run keeps as a plain run does."""
-    chosen = dataclasses.replace(case, start_values={**case.start_values, **variant.values})
-    result = run_case(chosen, fmu_path, settings, progress, check=check)
-    return VariantRun(variant, result, save(result) if save is not None else None)
+    executor: Any = None,
+    on_scored: Callable[[int, RunResult], Path | None] | None = None,
+    progress: Callable[[int, str], None] | None = None,
+) -> list[VariantRun]:
+    """Variants through the whole chain, as ``railval run`` runs the case with those
+    start values, every variant's sections on one executor at once
+    (:func:`railval.pipeline.run_cases`).
+
+    ``check``: the case's :class:`~railval.case.CaseCheck`, whose warnings each run keeps
+    as a plain run does; ``on_scored(i, result)`` as soon as variant ``i`` is scored
+    (while the workers go on with the others): where it archived the run, or ``None``;
+    an archived run's simulated signals and plot data are then let go (the sweep keeps
+    the scores); ``progress(i, section)`` as each section arrives.
+    """
+    bags: dict[int, Path] = {}
+
+    def kept(i: int, result: RunResult) -> RunResult:
+        bag = on_scored(i, result) if on_scored is not None else None
+        if bag is None:
+            return result
+        bags[i] = bag
+        return dataclasses.replace(result, simulated={}, display={})
+
+    results = run_cases(
+        [variant_case(case, v) for v in chosen],
+        fmu_path,
+        settings,
+        progress,
+        executor=executor,
+        checks=[check] * len(chosen),
+        on_result=kept,
+    )
+    return [
+        VariantRun(v, r, bags.get(i)) for i, (v, r) in enumerate(zip(chosen, results, strict=True))
+    ]
 
 
 def find_boundary(
@@ -227,30 +259,30 @@ def find_boundary(
     low: float,
     high: float,
     tolerance: float,
-    run: Callable[[Variant], VariantRun],
+    run: Callable[[list[Variant]], list[VariantRun]],
     fixed: dict[str, Any] | None = None,
 ) -> Boundary:
     """Bisect ``name`` over ``low .. high`` for the value where the verdict changes, to
-    ``tolerance``; ``run`` runs a variant (each value once; ``fixed``: the other
-    parameters' values)."""
+    ``tolerance``; ``run`` runs variants (the two ends together, then each midpoint;
+    each value once; ``fixed``: the other parameters' values)."""
     if not (math.isfinite(tolerance) and tolerance > 0):
         raise InputError(f"--tolerance {tolerance!r}: a positive, finite width is needed")
-    done: dict[float, VariantRun] = {}
     order: list[VariantRun] = []
 
-    def verdict(x: float) -> str:
-        if x not in done:
-            done[x] = run(Variant({**(fixed or {}), name: x}))
-            order.append(done[x])
-        return done[x].verdict
+    def verdicts(*xs: float) -> list[str]:
+        ran = run([Variant({**(fixed or {}), name: x}) for x in xs])
+        order.extend(ran)
+        return [r.verdict for r in ran]
 
     lo, hi = low, high
-    v_lo, v_hi = verdict(lo), verdict(hi)
+    v_lo, v_hi = verdicts(lo, hi)
     if v_lo == v_hi:
         return Boundary(name, lo, hi, v_lo, v_hi, False, order, f"{v_lo} at both ends")
     while hi - lo > tolerance:
         mid = 0.5 * (lo + hi)
-        v_mid = verdict(mid)
+        if mid in (lo, hi):  # the floats between them are exhausted
+            break
+        (v_mid,) = verdicts(mid)
         if v_mid == v_lo:
             lo = mid
         elif v_mid == v_hi:
@@ -259,6 +291,64 @@ def find_boundary(
             reason = f"{v_mid} at {mid:g} (neither end's verdict)"
             return Boundary(name, lo, hi, v_lo, v_hi, False, order, reason)
     return Boundary(name, lo, hi, v_lo, v_hi, True, order)
+
+
+def variant_entry(v: VariantRun, folder: str | None = None) -> dict[str, Any]:
+    """One variant's row of the sweep table (``folder``: where its run is archived)."""
+    mean, mean_q = v.worst("mean")
+    std, std_q = v.worst("std")
+    return {
+        "values": dict(v.variant.values),
+        "verdict": v.verdict,
+        "worst_normalised_mean": {"value": mean, "quantity": mean_q},
+        "worst_normalised_std": {"value": std, "quantity": std_q},
+        "robustness_share": v.robustness_share,
+        "failed_sections": dict(v.result.failed_sections),
+        "quantities": [
+            {
+                "quantity": q.quantity,
+                "symbol": q.symbol,
+                "normalised_mean": q.normalised_mean,
+                "normalised_std": q.normalised_std,
+                "passed": q.passed,
+            }
+            for q in v.result.method2.quantities
+        ],
+        "bag": folder,
+    }
+
+
+def sweep_table(
+    case: Case,
+    ran: Sequence[VariantRun],
+    units: dict[str, str],
+    boundary: Boundary | None = None,
+    folders: Sequence[str | None] | None = None,
+) -> dict[str, Any]:
+    """The sweep as JSON-ready values (``railval sweep --json`` and the sweep bag's
+    ``sweep.json``): the case, the parameters' units, each variant's row in the order
+    they ran (``folders``: where each is archived) and the bisection's result."""
+    table: dict[str, Any] = {
+        "case": case.name,
+        "synthetic": case.synthetic,
+        "profile": case.profile.id,
+        "provisional_limits": sorted({p for v in ran for p in v.result.method2.provisional_limits}),
+        "units": dict(units),
+        "variants": [
+            variant_entry(v, folders[i] if folders is not None else None) for i, v in enumerate(ran)
+        ],
+    }
+    if boundary is not None:
+        table["boundary"] = {
+            "parameter": boundary.name,
+            "found": boundary.found,
+            "low": boundary.low,
+            "high": boundary.high,
+            "verdict_low": boundary.verdict_low,
+            "verdict_high": boundary.verdict_high,
+            "reason": boundary.reason,
+        }
+    return table
 
 
 __all__ = [
@@ -270,7 +360,10 @@ __all__ = [
     "parse_range",
     "parse_set",
     "parse_values",
-    "run_variant",
+    "run_variants",
     "shown",
+    "sweep_table",
+    "variant_case",
+    "variant_entry",
     "variants",
 ]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.markup import escape
@@ -24,8 +25,10 @@ def verify(
     signature, if any (any change after signing named, re-hashed or not; with --key, by
     a trusted key); and the bag against itself (verdict and Method 2 numbers re-derived
     from the archived values and profile, CSV against Parquet, the FMU's SHA-256, every
-    file listed in provenance.json). A zip is read member by member, within stated
-    limits. Exit 0 intact, 1 not intact, 2 not a bag. (RUN: a run folder's name.)
+    file listed in provenance.json). A sweep's bag (railval sweep): every variant's run
+    bag so, and the sweep table against the variants' runs. A zip is read member by
+    member, within stated limits. Exit 0 intact, 1 not intact, 2 not a bag. (RUN: a run
+    folder's name.)
 
     Example: railval verify cases/coach-demo/runs/RUN
     """
@@ -121,16 +124,45 @@ def reproduce(
     effective profile and FMU, copied to a temporary folder) and compare everything it
     archived: characteristic values, Method 2 (every number), the verdict wherever it is
     written, robustness and the simulated signals, each within its stated tolerance
-    (docs/evidence.md). Exit 0 identical or within tolerance, 1 otherwise.
+    (docs/evidence.md). A sweep's bag (railval sweep): every variant's run so. Exit 0
+    identical or within tolerance, 1 otherwise.
 
     Example: railval reproduce cases/coach-demo/runs/RUN
     """
     with exit_on_error():
+        from railval.evidence import BagFiles, reproduce_sweep
         from railval.evidence import reproduce as again
+        from railval.evidence.sweep_bag import is_sweep
 
-        result = again(run, workers)
+        with BagFiles(run) as files:
+            sweep = is_sweep(files)
+        if sweep:
+            results = reproduce_sweep(run, workers)
+        else:
+            results = [("", again(run, workers))]
+    order = ["identical", "within tolerance", "different"]
+    for folder, result in results:
+        _print_reproduction(result, f"{folder}: " if folder else "")
+    outcome = max((r.outcome for _, r in results), key=order.index, default="identical")
+    color = {"identical": "green", "within tolerance": "green", "different": "red"}
+    count = sum(len(r.differences) for _, r in results)
     console.print(
-        f"archived verdict: {escape(result.verdict_archived)}; now: {escape(result.verdict_now)}",
+        f"[bold {color[outcome]}]reproduced: {outcome}[/]"
+        + (f" ({len(results)} variants of the sweep)" if sweep else "")
+        + (
+            " (every archived number equal bit for bit, same verdict)"
+            if outcome == "identical"
+            else f" ({count} difference(s); tolerances in docs/evidence.md)"
+        )
+    )
+    raise typer.Exit(ExitCode.OK if outcome != "different" else ExitCode.FAILED)
+
+
+def _print_reproduction(result: Any, prefix: str) -> None:
+    """One run's reproduction: the verdicts, the inconsistencies, the largest differences."""
+    console.print(
+        f"{escape(prefix)}archived verdict: {escape(result.verdict_archived)}; now: "
+        f"{escape(result.verdict_now)}" + (f"; {result.outcome}" if prefix else ""),
         highlight=False,
     )
     for problem in result.inconsistencies:
@@ -148,16 +180,6 @@ def reproduce(
         )
     if len(result.differences) > 10:
         console.print(f"  ... {len(result.differences) - 10} more difference(s)")
-    color = {"identical": "green", "within tolerance": "green", "different": "red"}
-    console.print(
-        f"[bold {color[result.outcome]}]reproduced: {result.outcome}[/]"
-        + (
-            " (every archived number equal bit for bit, same verdict)"
-            if result.outcome == "identical"
-            else f" ({len(result.differences)} difference(s); tolerances in docs/evidence.md)"
-        )
-    )
-    raise typer.Exit(ExitCode.OK if result.outcome != "different" else ExitCode.FAILED)
 
 
 def report(

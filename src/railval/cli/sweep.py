@@ -30,31 +30,6 @@ def _n(x: float | None) -> str:
     return "n/a" if x is None or not math.isfinite(x) else display_normalised(x)
 
 
-def _variant_dict(v: Any) -> dict[str, Any]:
-    mean, mean_q = v.worst("mean")
-    std, std_q = v.worst("std")
-    share = v.robustness_share
-    return {
-        "values": dict(v.variant.values),
-        "verdict": v.verdict,
-        "worst_normalised_mean": {"value": mean, "quantity": mean_q},
-        "worst_normalised_std": {"value": std, "quantity": std_q},
-        "robustness_share": share,
-        "failed_sections": dict(v.result.failed_sections),
-        "quantities": [
-            {
-                "quantity": q.quantity,
-                "symbol": q.symbol,
-                "normalised_mean": q.normalised_mean,
-                "normalised_std": q.normalised_std,
-                "passed": q.passed,
-            }
-            for q in v.result.method2.quantities
-        ],
-        "bag": None if v.bag is None else str(v.bag),
-    }
-
-
 def sweep(
     folder: Path = typer.Argument(..., help="Case folder."),
     set_: list[str] = typer.Option(
@@ -103,21 +78,29 @@ def sweep(
         None,
         "--dask-local",
         min=1,
-        help="Run the sections on a Dask LocalCluster of N workers started for each variant.",
+        help="Run the sections on a Dask LocalCluster of N workers started for the sweep "
+        "(a bisection: for each step).",
     ),
-    no_save: bool = typer.Option(False, "--no-save", help="Do not archive the variants' runs."),
+    no_save: bool = typer.Option(False, "--no-save", help="Do not archive the sweep."),
     as_json: bool = typer.Option(False, "--json", help="The sweep as JSON on stdout."),
 ) -> None:
     """Run the case for other values of its FMU parameters (a worn wheel, another
     friction coefficient, a heavier load): each variant the whole chain, as railval run
-    runs the case with those start values, archived as such a run (verify and reproduce
-    work on it); one table of the variants' verdicts, worst normalised values and
-    robustness. With --find-boundary, the value of one parameter where the verdict
-    changes, by bisection to --tolerance. Every name and value is checked against the
-    FMU first (type, declared range); parameters the sections set themselves are refused.
+    runs the case with those start values; one table of the variants' verdicts, worst
+    normalised values and robustness. With --find-boundary, the value of one parameter
+    where the verdict changes, by bisection to --tolerance. Every name and value is
+    checked against the FMU first (type, declared range); parameters the sections set
+    themselves are refused.
 
-    The sections of each variant run on the local pool (--workers) or a Dask cluster
-    (--dask-local, --scheduler, --scheduler-file), as with railval run.
+    Every variant's sections go to one executor at once: the local pool (--workers) or
+    a Dask cluster (--dask-local, --scheduler, --scheduler-file); a bisection runs its
+    two ends together, then one midpoint at a time. A failing section costs that
+    variant's section only (its verdict incomplete).
+
+    The sweep is archived as one bag, CASE/runs/<time>-sweep-<id>: the sweep table
+    (sweep.json, sweep.csv), a report drawing each quantity's normalised mean and std
+    against the parameter, and each variant's run as a complete run bag
+    (data/variants/NN); verify and reproduce take the sweep bag or a variant's.
 
     Exit 0 when every variant ran (whatever their verdicts), 2 input error, 3 when a
     variant lost sections (its verdict incomplete), 130 Ctrl-C, 143 SIGTERM.
@@ -125,46 +108,106 @@ def sweep(
     Example: railval sweep cases/coach-demo --set mu_tread=0.3,0.4
     """
     with exit_on_error(), stoppable():
-        from railval.evidence import write_bag
         from railval.record import RunSettings
-        from railval.sweep import Variant, find_boundary, run_variant
 
         address = cluster_address(scheduler, scheduler_file, dask_local)
         plan = _plan(folder, set_, find, zipped, tolerance)
-        case, fmu_path, bounded = plan.case, plan.fmu_path, plan.bounded
         settings = RunSettings(
             workers=workers,
             save=not no_save,
             scheduler=address,
             dask_local=dask_local,
         )
-        save = None if no_save else (lambda r: write_bag(r))
-
-        def run(variant: Variant) -> Any:
-            if not as_json:
-                err_console.print(f"variant {escape(variant.label)} ...", highlight=False)
-            return run_variant(case, fmu_path, variant, settings, save, check=plan.checked)
-
-        if bounded is not None:
-            name, low, high = bounded
-            width = tolerance if tolerance is not None else (high - low) / 64
-            boundary = find_boundary(name, low, high, width, run, plan.fixed)
-            ran = boundary.runs
-        else:
-            boundary = None
-            ran = [run(v) for v in plan.chosen]
+        ran, boundary, bag = _run(plan, settings, tolerance, quiet=as_json)
+    case = plan.case
     variables = plan.description.variable_map()
     unit = {n: (variables[n].unit or "") for v in ran for n in v.variant.values}
     code = ExitCode.SIMULATION_ERROR if any(v.result.failed_sections for v in ran) else ExitCode.OK
     if as_json:
         from railval.io import json_safe
+        from railval.sweep import sweep_table
 
-        typer.echo(
-            json.dumps(json_safe(_payload(case, ran, unit, boundary)), indent=1, allow_nan=False)
-        )
+        payload = sweep_table(case, ran, unit, boundary, [_str(v.bag) for v in ran])
+        payload["sweep_bag"] = _str(bag)
+        typer.echo(json.dumps(json_safe(payload), indent=1, allow_nan=False))
     else:
         _render(case, ran, unit, boundary)
+        if bag is not None:
+            console.print(f"sweep archived: [bold]{escape(str(bag))}[/]", highlight=False)
     raise typer.Exit(code)
+
+
+def _str(path: Path | None) -> str | None:
+    return None if path is None else str(path)
+
+
+def _run(plan: Any, settings: Any, tolerance: float | None, quiet: bool) -> tuple[Any, Any, Any]:
+    """Run the plan's variants (every variant's sections on one executor at once; a
+    bisection: its two ends together, then each midpoint), archived, unless
+    ``settings.save`` is off, in one sweep bag. Returns the variants' runs in the order
+    they ran, the bisection's boundary (or ``None``) and the sweep bag (or ``None``)."""
+    import contextlib
+
+    from railval.evidence.sweep_bag import sweep_bag
+    from railval.execution import make_executor
+    from railval.sweep import find_boundary, run_variants, sweep_table
+
+    case = plan.case
+    count = len(plan.chosen) * len(case.sections)
+    executor = make_executor(
+        settings.workers,
+        count,
+        settings.section_timeout_s,
+        scheduler=settings.scheduler,
+        dask_local=settings.dask_local,
+    )
+    archive_cm = sweep_bag(case) if settings.save else contextlib.nullcontext()
+    with archive_cm as archive:
+        done: list[Any] = []
+
+        def run(chosen: list[Any]) -> list[Any]:
+            first = len(done)
+            if not quiet:
+                err_console.print(
+                    f"{len(chosen)} variant(s) x {len(case.sections)} sections on the "
+                    f"{executor.name} executor ...",
+                    highlight=False,
+                )
+
+            def scored(i: int, result: Any) -> Path | None:
+                if not quiet:
+                    label = chosen[i].label
+                    err_console.print(
+                        f"  variant {escape(label)}: {result.method2.verdict}", highlight=False
+                    )
+                return None if archive is None else archive.save(first + i + 1, result)
+
+            ran = run_variants(
+                case,
+                plan.fmu_path,
+                chosen,
+                settings,
+                check=plan.checked,
+                executor=executor,
+                on_scored=scored,
+            )
+            done.extend(ran)
+            return ran
+
+        boundary = None
+        if plan.bounded is not None:
+            name, low, high = plan.bounded
+            width = tolerance if tolerance is not None else (high - low) / 64
+            boundary = find_boundary(name, low, high, width, run, plan.fixed)
+        else:
+            run(plan.chosen)
+        if archive is None:
+            return done, boundary, None
+        variables = plan.description.variable_map()
+        unit = {n: (variables[n].unit or "") for v in done for n in v.variant.values}
+        folders = [f"variants/{v.bag.name}" for v in done]
+        archive.finish(sweep_table(case, done, unit, boundary, folders))
+    return done, boundary, archive.target
 
 
 @dataclass(frozen=True)
@@ -214,31 +257,13 @@ def _plan(
             raise InputError(
                 f"--find-boundary {name}: a {variable.type} parameter; bisection needs a Real one"
             )
+        if tolerance is not None and not (math.isfinite(tolerance) and tolerance > 0):
+            raise InputError(f"--tolerance {tolerance!r}: a positive, finite width is needed")
         chosen = [Variant({**fixed, name: low}), Variant({**fixed, name: high})]
     else:
         chosen = variants(sets, zipped)
     check_variants(case, description, chosen)
     return _Plan(case, fmu_path, checked, description, chosen, bounded, fixed)
-
-
-def _payload(case: Any, ran: list[Any], unit: dict[str, str], boundary: Any) -> dict[str, Any]:
-    """The sweep as JSON values."""
-    payload: dict[str, Any] = {
-        "case": case.name,
-        "units": unit,
-        "variants": [_variant_dict(v) for v in ran],
-    }
-    if boundary is not None:
-        payload["boundary"] = {
-            "parameter": boundary.name,
-            "found": boundary.found,
-            "low": boundary.low,
-            "high": boundary.high,
-            "verdict_low": boundary.verdict_low,
-            "verdict_high": boundary.verdict_high,
-            "reason": boundary.reason,
-        }
-    return payload
 
 
 def _render(case: Any, ran: list[Any], unit: dict[str, str], boundary: Any) -> None:
@@ -290,6 +315,6 @@ def _table(case: Any, ran: list[Any], unit: dict[str, str]) -> None:
             f"{_n(mean)} {escape(mean_q)}",
             f"{_n(std)} {escape(std_q)}",
             "-" if share is None else f"{100 * share:.0f} %",
-            "-" if v.bag is None else escape(v.bag.name),
+            "-" if v.bag is None else escape(f"variants/{v.bag.name}"),
         )
     console.print(table)

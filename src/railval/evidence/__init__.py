@@ -10,12 +10,14 @@ and, signed, trust (``docs/evidence.md``).
   (:func:`verify`);
 * :mod:`railval.evidence.reproduce`: the run again from the bag alone, everything
   compared (:func:`reproduce`);
-* :mod:`railval.evidence.report`: the self-contained HTML report.
+* :mod:`railval.evidence.report`: the self-contained HTML report;
+* :mod:`railval.evidence.sweep_bag`: a sweep's bag, every variant's run bag inside it
+  with the sweep table and its report (:func:`~railval.evidence.sweep_bag.sweep_bag`).
 """
 
 from railval.evidence.archive import ArchivedRun, BagFiles
 from railval.evidence.bag import pack, write_bag
-from railval.evidence.reproduce import Reproduction, reproduce
+from railval.evidence.reproduce import Reproduction, reproduce, reproduce_sweep
 from railval.evidence.sign import keygen, sign_bag
 from railval.evidence.verify import Verification, verify
 
@@ -27,6 +29,7 @@ __all__ = [
     "keygen",
     "pack",
     "reproduce",
+    "reproduce_sweep",
     "sign_bag",
     "verify",
     "write_bag",

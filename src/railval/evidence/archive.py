@@ -11,6 +11,7 @@ its record, Method 2 result, values, profile and robustness, parsed once.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import io
 import json
@@ -66,6 +67,7 @@ class BagFiles:
         self.problems: list[str] = []  # zip members refused (bombs, paths leading outside)
         self._zip: zipfile.ZipFile | None = None
         self._members: dict[str, zipfile.ZipInfo] = {}
+        self._owner = True  # closes the zip (a view of a folder inside it does not)
         if not self.path.exists():
             raise InputError("no such file or folder", path=self.path)
         if self.path.is_file():
@@ -122,14 +124,29 @@ class BagFiles:
             )
             self._members = {}
 
+    def within(self, folder: str) -> BagFiles:
+        """The bag held in ``folder`` of this one (a sweep's variant run), its files by
+        their paths inside it; a zip's view shares this one's open file (close this one)."""
+        prefix = folder.strip("/") + "/"
+        if self._zip is None:
+            return BagFiles(self.path / prefix)
+        view = copy.copy(self)
+        view.path = self.path / prefix
+        view.problems = []
+        view._owner = False
+        view._members = {
+            n[len(prefix) :]: info for n, info in self._members.items() if n.startswith(prefix)
+        }
+        return view
+
     @property
     def is_zip(self) -> bool:
         """True for a zipped bag."""
         return self._zip is not None
 
     def close(self) -> None:
-        """Close the zip, if any."""
-        if self._zip is not None:
+        """Close the zip, if any (not a view's: :meth:`within`)."""
+        if self._zip is not None and self._owner:
             self._zip.close()
 
     def __enter__(self) -> BagFiles:

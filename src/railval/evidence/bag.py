@@ -54,8 +54,11 @@ def write_bag(
     command: list[str] | None = None,
     zip_copy: bool = False,
     sign_key: Path | None = None,
+    parent: Path | None = None,
+    name: str | None = None,
 ) -> Path:
-    """Archive a run as a new bag ``CASE/runs/<UTC timestamp>-<short id>``.
+    """Archive a run as a new bag ``CASE/runs/<UTC timestamp>-<short id>`` (``parent``,
+    ``name``: another folder and name, e.g. a variant's inside a sweep's bag).
 
     Returns
     -------
@@ -75,8 +78,8 @@ def write_bag(
     case = result.case
     ended = datetime.now(UTC)
     stamp = ended.strftime("%Y%m%dT%H%M%S%fZ")
-    name = f"{stamp}-{uuid.uuid4().hex[:8]}"
-    runs = case.root / "runs"
+    name = name or f"{stamp}-{uuid.uuid4().hex[:8]}"
+    runs = parent or case.root / "runs"
     if runs.is_symlink():
         raise InputError("a symbolic link; run folders are written only inside the case", path=runs)
     target = runs / name
@@ -269,7 +272,7 @@ def _dependencies() -> dict[str, str]:
     return dict(sorted(versions.items()))
 
 
-def _relative_command(argv: list[str], case_root: Path) -> list[str]:
+def relative_command(argv: list[str], case_root: Path) -> list[str]:
     """The command line with paths of this machine replaced by bag-relative names."""
     out = [Path(argv[0]).name] if argv else []
     root = case_root.resolve()
@@ -329,7 +332,7 @@ def _provenance(
                 for k, v in case.profile.all_values().items()
             },
         },
-        "command": _relative_command(argv, case.root),
+        "command": relative_command(argv, case.root),
         "seeds": {"robustness": result.settings.robustness_seed},
         "started_utc": datetime.fromtimestamp(started, UTC).isoformat(),
         "ended_utc": ended.isoformat(),

@@ -99,6 +99,35 @@ def reproduce(path: str | Path, workers: int = 0) -> Reproduction:
     return result
 
 
+def reproduce_sweep(path: str | Path, workers: int = 0) -> list[tuple[str, Reproduction]]:
+    """Run every variant of a sweep's bag (:mod:`railval.evidence.sweep_bag`) again from
+    its own run bag, as :func:`reproduce` does; ``(folder, its reproduction)`` each, in
+    the sweep table's order.
+
+    Raises
+    ------
+    InputError
+        The sweep bag's checksums fail, or it is not a sweep's bag.
+    """
+    from railval.evidence.sweep_bag import is_sweep, variant_folders
+
+    check = verify(path)
+    if not check.checksums_ok:
+        raise InputError(
+            "the bag's files are not what its manifests say; run 'railval verify' for the list",
+            path=path,
+        )
+    with BagFiles(path) as files:
+        if not is_sweep(files):
+            raise InputError("not a sweep's bag (no data/sweep.json)", path=path)
+        _, folders = variant_folders(files)
+        if not files.is_zip:
+            return [(f, reproduce(Path(path) / f, workers)) for f in folders]
+        with tempfile.TemporaryDirectory(prefix="railval-reproduce-sweep-") as tmp:
+            root = files.extract(Path(tmp) / "sweep")
+            return [(f, reproduce(root / f, workers)) for f in folders]
+
+
 def _point_to_bag(case_dir: Path) -> None:
     """Bags before this release kept the original FMU path and profile name in their
     case.toml: point them to the bag's own copies."""

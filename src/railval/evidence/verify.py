@@ -12,7 +12,8 @@ Three layers, each naming what it finds (``docs/evidence.md``):
    bag-info.txt and provenance.json equal what :func:`railval.method2.score` gives on
    the archived characteristic values with the archived profile; the CSV and Parquet
    values agree; the FMU's SHA-256 is provenance.json's; every payload file is listed
-   in provenance.json.
+   in provenance.json. A sweep's bag (:mod:`railval.evidence.sweep_bag`): every
+   variant's run bag checked so, and the sweep table against the variants' runs.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from railval.evidence.archive import (
     manifest,
 )
 from railval.evidence.sign import SignatureCheck, check_signature, trusted_keys
+from railval.evidence.sweep_bag import is_sweep, sweep_inconsistencies, variant_folders
 
 
 @dataclass
@@ -87,7 +89,10 @@ def verify(path: str | Path, key: Path | None = None) -> Verification:
             )
         digests = _checksums(files, result)
         result.signature = check_signature(files, digests, keys)
-        _consistency(files, result, digests)
+        if is_sweep(files):
+            _sweep(files, result)
+        else:
+            _consistency(files, result, digests)
         if not files.is_zip and not result.problems:
             _bagit(Path(path), result)
     return result
@@ -132,6 +137,28 @@ def _checksums(files: BagFiles, result: Verification) -> dict[str, str]:
     return digests
 
 
+def _sweep(files: BagFiles, result: Verification) -> None:
+    """A sweep's bag (:mod:`railval.evidence.sweep_bag`): every variant's run bag checked
+    as a run bag (checksums against its own manifests, consistency; findings prefixed
+    with its folder), and the sweep table against the variants' runs."""
+    try:
+        payload, folders = variant_folders(files)
+    except InputError as exc:
+        result.inconsistencies.append(exc.message)
+        return
+    for folder in folders:
+        inner = Verification(bag=folder)
+        if not files.exists(f"{folder}/bagit.txt") or not files.exists(f"{folder}/{MANIFEST}"):
+            result.problems.append(f"{folder}: the variant's run bag is missing or incomplete")
+            continue
+        sub = files.within(folder)
+        digests = _checksums(sub, inner)
+        _consistency(sub, inner, digests)
+        result.problems.extend(f"{folder}: {p}" for p in inner.problems)
+        result.inconsistencies.extend(f"{folder}: {p}" for p in inner.inconsistencies)
+    sweep_inconsistencies(files, payload, result.inconsistencies.append)
+
+
 def _bagit(path: Path, result: Verification) -> None:
     import bagit  # type: ignore[import-untyped]
 
@@ -163,7 +190,7 @@ def _consistency(files: BagFiles, result: Verification, digests: dict[str, str])
     archived = run.method2
     derived = again.to_dict()
     for key in ("verdict", "relaxed_design_rules", "provisional_limits"):
-        if _differs(archived.get(key), derived.get(key)):
+        if differs(archived.get(key), derived.get(key)):
             say(
                 f"data/outputs/method2.json: {key} is {archived.get(key)!r}, but the archived "
                 f"values and profile give {derived.get(key)!r}"
@@ -172,7 +199,7 @@ def _consistency(files: BagFiles, result: Verification, digests: dict[str, str])
     for q in derived["quantities"]:
         old = by_id.get(q["quantity"], {})
         for k, v in q.items():
-            if _differs(old.get(k), v):
+            if differs(old.get(k), v):
                 say(
                     f"data/outputs/method2.json: {q['quantity']}.{k} is {old.get(k)!r}, but the "
                     f"archived values and profile give {v!r}"
@@ -217,17 +244,17 @@ def _consistency(files: BagFiles, result: Verification, digests: dict[str, str])
             say(f"{name}: listed in provenance.json but not in the bag")
 
 
-def _differs(a: Any, b: Any) -> bool:
+def differs(a: Any, b: Any) -> bool:
     """``a`` and ``b`` differ beyond float rounding (1e-12 relative; None = not finite)."""
     if isinstance(a, float | int) and isinstance(b, float | int) and not isinstance(a, bool):
         if isinstance(b, bool):
             return a != b
         return not math.isclose(float(a), float(b), rel_tol=1e-12, abs_tol=1e-300)
     if isinstance(a, list | tuple) and isinstance(b, list | tuple):
-        return len(a) != len(b) or any(_differs(x, y) for x, y in zip(a, b, strict=True))
+        return len(a) != len(b) or any(differs(x, y) for x, y in zip(a, b, strict=True))
     if isinstance(a, dict) and isinstance(b, dict):
         return set(map(str, a)) != set(map(str, b)) or any(
-            _differs(a.get(k, a.get(str(k))), v) for k, v in b.items()
+            differs(a.get(k, a.get(str(k))), v) for k, v in b.items()
         )
     return a != b
 
@@ -247,7 +274,7 @@ def _method2_csv(files: BagFiles, again: Any, say: Any) -> None:
             say(f"{name}: column {column} is missing")
             continue
         for q, a, b in zip(want["quantity"], table[column], want[column], strict=True):
-            if _differs(_plain(a), _plain(b)):
+            if differs(_plain(a), _plain(b)):
                 say(
                     f"{name}: {q}.{column} is {_plain(a)!r}, the archived values give {_plain(b)!r}"
                 )
@@ -274,7 +301,7 @@ def _values_csv(files: BagFiles, values: pd.DataFrame, say: Any) -> None:
         zip(csv.itertuples(index=False), values.itertuples(index=False), strict=True)
     ):
         for column, x, y in zip(values.columns, a, b, strict=True):
-            if _differs(_plain(x) if not isinstance(y, str) else str(x), _plain(y)):
+            if differs(_plain(x) if not isinstance(y, str) else str(x), _plain(y)):
                 say(
                     f"{name} row {i + 2} ({b[0]}, {b[2]}, {b[3]}): {column} is {_plain(x)!r}, "
                     f"characteristic_values.parquet has {_plain(y)!r}"

@@ -1,8 +1,10 @@
 """Executors: where the sections of a run are simulated.
 
-An :class:`Executor` takes the case, the FMU file and the sections, and yields one
-:class:`SectionOutcome` per section, as each finishes: ``ok`` with its
-:class:`~railval.simulation.SectionRun`, or failed with the reason. What to do with
+An :class:`Executor` takes the FMU file and one or more :class:`Job` (a case and its
+sections: one for a run, one per variant for a sweep, all on the same workers at once)
+and yields one :class:`SectionOutcome` per section with its job's index, as each
+finishes: ``ok`` with its :class:`~railval.simulation.SectionRun`, or failed with the
+reason. What to do with
 failures is the pipeline's decision (:mod:`railval.pipeline`), not the executor's.
 
 Backends: :class:`~railval.execution.local.LocalExecutor` (isolated local worker
@@ -17,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal, Protocol
+from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 from railval.case import Case, Section
 from railval.simulation import SectionRun
@@ -140,15 +142,52 @@ def section_log(outcome: SectionOutcome) -> SectionLog:
 Progress = Callable[[str], None]
 
 
+@dataclass(frozen=True)
+class Job:
+    """Sections of one case for an executor. A run is one job; a sweep gives the
+    executor one job per variant (the case with other start values), all at once, so
+    that every variant's sections share the workers."""
+
+    case: Case
+    sections: Sequence[Section]
+
+
+def one_job(case: Case) -> list[Job]:
+    """A run's job: every section of ``case``."""
+    return [Job(case, case.sections)]
+
+
+def shared_options(jobs: Sequence[Job]) -> dict[str, Any]:
+    """The FMU options (:meth:`railval.case.Case.fmu_options`) of every job: one FMU
+    opened per worker serves them all, so they must agree (variants differ in start
+    values only).
+
+    Raises
+    ------
+    ValueError
+        No job, or jobs whose FMU options differ (a programming error, not a user's).
+    """
+    if not jobs:
+        raise ValueError("an executor needs at least one job")
+    options = jobs[0].case.fmu_options()
+    for job in jobs[1:]:
+        if job.case.fmu_options() != options:
+            raise ValueError(
+                f"jobs with different FMU options: {options} and {job.case.fmu_options()}"
+            )
+    return options
+
+
 class Executor(Protocol):
-    """Runs sections and yields one outcome per section, in completion order."""
+    """Runs the sections of one or more jobs and yields each section's outcome with its
+    job's index, in completion order."""
 
     name: str
 
     def run(
-        self, case: Case, fmu_path: Path, sections: Sequence[Section]
-    ) -> Generator[SectionOutcome, None, None]:
-        """Simulate ``sections`` of ``case`` with the FMU at ``fmu_path``."""
+        self, fmu_path: Path, jobs: Sequence[Job]
+    ) -> Generator[tuple[int, SectionOutcome], None, None]:
+        """Simulate every job's sections with the FMU at ``fmu_path``."""
         ...
 
 
@@ -223,11 +262,14 @@ def make_executor(
 __all__ = [
     "Executor",
     "Failure",
+    "Job",
     "Progress",
     "SectionLog",
     "SectionOutcome",
     "failed",
     "make_executor",
+    "one_job",
     "section_log",
+    "shared_options",
     "start_method",
 ]

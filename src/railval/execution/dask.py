@@ -46,8 +46,9 @@ import pandas as pd
 
 from railval.case import Case, Section, read_track
 from railval.errors import InputError, RailvalError
-from railval.execution import SectionOutcome, start_method
+from railval.execution import Job, SectionOutcome, shared_options, start_method
 from railval.execution.worker import (
+    Task,
     collect,
     end_fmu_processes,
     init_worker,
@@ -116,15 +117,15 @@ def _install(data: bytes, digest: str, options: dict[str, Any], worker_id: str) 
         atexit.register(_close_all)
 
 
-def _precompile(fmu_path: Path, case: Case) -> None:
+def _precompile(fmu_path: Path, options: dict[str, Any]) -> None:
     from railval.fmu import FmuPackage, precompile
 
     try:
-        package = FmuPackage(fmu_path, validate=case.validate_fmu)
+        package = FmuPackage(fmu_path, validate=options.get("validate", True))
     except RailvalError:  # reported by the workers, section by section
         return
     try:
-        precompile(package, **case.fmu_options())
+        precompile(package, **options)
     finally:
         package.close()
 
@@ -190,11 +191,11 @@ def _plugin(data: bytes, digest: str, options: dict[str, Any]) -> Any:
 
 
 def _dask_task(
-    case: Case, batch: list[tuple[Section, pd.DataFrame | None, float]], digest: str
+    case: Case, batch: list[tuple[Section, pd.DataFrame | None, float]], digest: str, job: int = 0
 ) -> list[SectionOutcome]:
-    """Run on a Dask worker: a few sections (with their tracks, or ``None`` where the
-    child reads it from the case folder, and timeouts), each in the worker's isolated
-    child process, one after the other."""
+    """Run on a Dask worker: a few sections of one job (with their tracks, or ``None``
+    where the child reads it from the case folder, and timeouts), each in the worker's
+    isolated child process, one after the other."""
     from distributed import get_worker
 
     from railval.execution import failed
@@ -206,14 +207,12 @@ def _dask_task(
     _, pool, folder, stop = _ON_WORKER[key]
     # all queued at once: the child starts the next section as soon as one ends (each
     # section's timeout counts from its own start)
-    futures = {
-        pool.schedule(run_section, args=(case, section, track), timeout=limit_s): (
-            section.id,
-            limit_s,
-        )
-        for section, track, limit_s in batch
-    }
-    return list(collect(futures, folder / "output", stop))
+    futures = {}
+    for section, track, limit_s in batch:
+        task = Task(job, section.id, limit_s)
+        args = (case, section, track, task.key)
+        futures[pool.schedule(run_section, args=args, timeout=limit_s)] = task
+    return [outcome for _, outcome in collect(futures, folder / "output", stop)]
 
 
 def batches(count: int, workers: int) -> list[int]:
@@ -261,12 +260,14 @@ class DaskExecutor:
         self.start_method = start_method() if scheduler is None else ""
 
     def run(
-        self, case: Case, fmu_path: Path, sections: Sequence[Section]
-    ) -> Generator[SectionOutcome, None, None]:
-        """Yield one outcome per section, in completion order."""
+        self, fmu_path: Path, jobs: Sequence[Job]
+    ) -> Generator[tuple[int, SectionOutcome], None, None]:
+        """Yield one outcome per section of every job (with the job's index), in
+        completion order; every job's sections are submitted at once."""
         distributed = _distributed()
         from railval.fmu.package import fmu_bytes
 
+        options = shared_options(jobs)
         data = fmu_bytes(fmu_path)
         digest = hashlib.sha256(data).hexdigest()
         local = self.workers if self.scheduler is None else None
@@ -274,55 +275,31 @@ class DaskExecutor:
             # the LocalCluster's workers are threads of this process, which forks their
             # children: the engine's code compiled here, before Dask's event loop runs
             # (a first compilation in the plugin's setup would block that loop for seconds)
-            _precompile(fmu_path, case)
+            _precompile(fmu_path, options)
         with connect(self.scheduler, local, dispatch_only=True) as client:
-            yield from self._run(client, distributed, case, data, digest, sections)
+            yield from self._run(client, distributed, jobs, data, digest, options)
 
     def _run(
         self,
         client: Any,
         distributed: Any,
-        case: Case,
+        jobs: Sequence[Job],
         data: bytes,
         digest: str,
-        sections: Sequence[Section],
-    ) -> Generator[SectionOutcome, None, None]:
-        futures: dict[Any, str] = {}
-        plugin = _plugin(data, digest, case.fmu_options())
+        options: dict[str, Any],
+    ) -> Generator[tuple[int, SectionOutcome], None, None]:
+        futures: dict[Any, int] = {}
+        plugin = _plugin(data, digest, options)
         try:
             if self.scheduler is not None:
                 self.workers = len(client.scheduler_info().get("workers", {}))
             client.register_plugin(plugin)  # every worker unpacks the FMU once
-            # the configuration once to every worker (without the section list, which a
-            # section's run does not need)
-            shared = client.scatter(dataclasses.replace(case, sections=()), broadcast=True)
             run_id = uuid.uuid4().hex[:8]
-            # a remote cluster's workers get each track read here (they need no case
-            # folder); the LocalCluster's children read their own
-            remote = self.scheduler is not None
-            start = 0
-            for size in batches(len(sections), max(1, self.workers)):
-                batch = [
-                    (
-                        s,
-                        read_track(case, s) if remote else None,
-                        section_timeout(case, s, self.timeout_s),
-                    )
-                    for s in sections[start : start + size]
-                ]
-                start += size
-                future = client.submit(
-                    _dask_task,
-                    shared,
-                    batch,
-                    digest,
-                    key=f"railval-{run_id}-{batch[0][0].id}",
-                    pure=False,
-                    retries=0,
-                )
-                futures[future] = batch[0][0].id
+            for j, job in enumerate(jobs):
+                futures.update(self._submit(client, job, j, digest, run_id))
             for future in distributed.as_completed(futures):
-                yield from future.result()
+                for outcome in future.result():
+                    yield futures[future], outcome
         except BaseException:
             # Ctrl-C, SIGTERM, a closed stream or a failure: the sections' processes
             # first (railval's LocalCluster: here, at once; they unblock the Dask
@@ -343,6 +320,40 @@ class DaskExecutor:
                     client.unregister_worker_plugin(plugin.name)
                 except Exception:  # the cluster may be gone already; its workers clean up
                     pass
+
+    def _submit(self, client: Any, job: Job, j: int, digest: str, run_id: str) -> dict[Any, int]:
+        """One job's tasks (future -> the job's index)."""
+        case, sections = job.case, job.sections
+        # the configuration once to every worker (without the section list, which a
+        # section's run does not need)
+        shared = client.scatter(dataclasses.replace(case, sections=()), broadcast=True)
+        # a remote cluster's workers get each track read here (they need no case
+        # folder); the LocalCluster's children read their own
+        remote = self.scheduler is not None
+        futures: dict[Any, int] = {}
+        start = 0
+        for size in batches(len(sections), max(1, self.workers)):
+            batch = [
+                (
+                    s,
+                    read_track(case, s) if remote else None,
+                    section_timeout(case, s, self.timeout_s),
+                )
+                for s in sections[start : start + size]
+            ]
+            start += size
+            future = client.submit(
+                _dask_task,
+                shared,
+                batch,
+                digest,
+                j,
+                key=f"railval-{run_id}-{j}-{batch[0][0].id}",
+                pure=False,
+                retries=0,
+            )
+            futures[future] = j
+        return futures
 
 
 SCHEDULER_FILE_WAIT_S = 60.0  # how long a scheduler file may take to appear

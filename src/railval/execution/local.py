@@ -35,10 +35,10 @@ from typing import Any
 
 import pebble
 
-from railval.case import Case, Section
 from railval.errors import RailvalError
-from railval.execution import SectionOutcome, failed, start_method
+from railval.execution import Job, SectionOutcome, failed, shared_options, start_method
 from railval.execution.worker import (
+    Task,
     collect,
     death_reason,
     end_fmu_processes,
@@ -68,29 +68,32 @@ class LocalExecutor:
         self.start_method = start_method()  # refused here, before any section runs
 
     def run(
-        self, case: Case, fmu_path: Path, sections: Sequence[Section]
-    ) -> Generator[SectionOutcome, None, None]:
-        """Yield one outcome per section, in completion order."""
+        self, fmu_path: Path, jobs: Sequence[Job]
+    ) -> Generator[tuple[int, SectionOutcome], None, None]:
+        """Yield one outcome per section of every job (with the job's index), in
+        completion order; all jobs' sections are queued at once on one pool."""
         from railval.fmu import FmuPackage, precompile
 
+        options = shared_options(jobs)
         try:
-            package = FmuPackage(fmu_path, validate=case.validate_fmu)
+            package = FmuPackage(fmu_path, validate=options["validate"])
         except RailvalError as exc:
-            for section in sections:
-                yield failed(section.id, exc)
+            for j, job in enumerate(jobs):
+                for section in job.sections:
+                    yield j, failed(section.id, exc)
             return
         # the engine's compiled code once here, inherited by the forked workers (spawned
         # ones load it from numba's cache while they start): never inside a section's timeout
-        precompile(package, **case.fmu_options())
+        precompile(package, **options)
         capture = Path(tempfile.mkdtemp(prefix="railval-out-"))
         pool = pebble.ProcessPool(
             max_workers=self.workers,
             initializer=init_worker,
-            initargs=(str(package.root), case.fmu_options(), str(capture)),
+            initargs=(str(package.root), options, str(capture)),
             context=multiprocessing.get_context(self.start_method),
         )
         try:
-            yield from self._outcomes(pool, case, sections, capture)
+            yield from self._outcomes(pool, jobs, capture)
         except BaseException:
             # Ctrl-C, SIGTERM or a failure here: drop what is pending and stop the
             # workers now (a plain close would wait for every queued section)
@@ -107,12 +110,16 @@ class LocalExecutor:
                 shutil.rmtree(capture, ignore_errors=True)
 
     def _outcomes(
-        self, pool: pebble.ProcessPool, case: Case, sections: Sequence[Section], capture: Path
-    ) -> Generator[SectionOutcome, None, None]:
-        futures: dict[Any, tuple[str, float]] = {}
-        for s in sections:
-            limit_s = section_timeout(case, s, self.timeout_s)
-            futures[pool.schedule(run_section, args=(case, s), timeout=limit_s)] = (s.id, limit_s)
+        self, pool: pebble.ProcessPool, jobs: Sequence[Job], capture: Path
+    ) -> Generator[tuple[int, SectionOutcome], None, None]:
+        futures: dict[Any, Task] = {}
+        for j, job in enumerate(jobs):
+            for s in job.sections:
+                task = Task(j, s.id, section_timeout(job.case, s, self.timeout_s))
+                future = pool.schedule(
+                    run_section, args=(job.case, s, None, task.key), timeout=task.limit_s
+                )
+                futures[future] = task
         yield from collect(futures, capture)
 
 

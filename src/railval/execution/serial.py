@@ -5,9 +5,8 @@ from __future__ import annotations
 from collections.abc import Generator, Sequence
 from pathlib import Path
 
-from railval.case import Case, Section
 from railval.errors import RailvalError
-from railval.execution import SectionOutcome, failed
+from railval.execution import Job, SectionOutcome, failed, shared_options
 from railval.simulation import simulate_section
 
 
@@ -24,22 +23,24 @@ class SerialExecutor:
     workers = 1
 
     def run(
-        self, case: Case, fmu_path: Path, sections: Sequence[Section]
-    ) -> Generator[SectionOutcome, None, None]:
-        """Yield one outcome per section, in order."""
+        self, fmu_path: Path, jobs: Sequence[Job]
+    ) -> Generator[tuple[int, SectionOutcome], None, None]:
+        """Yield one outcome per section of every job (with the job's index), in order."""
         from railval.fmu import Fmu
 
         try:
-            fmu = Fmu(fmu_path, **case.fmu_options())
+            fmu = Fmu(fmu_path, **shared_options(jobs))
         except RailvalError as exc:
-            for section in sections:
-                yield failed(section.id, exc)
+            for j, job in enumerate(jobs):
+                for section in job.sections:
+                    yield j, failed(section.id, exc)
             return
         with fmu:
-            for section in sections:
-                try:
-                    run = simulate_section(case, section, fmu)
-                except RailvalError as exc:
-                    yield failed(section.id, exc)
-                else:
-                    yield SectionOutcome(section.id, run)
+            for j, job in enumerate(jobs):
+                for section in job.sections:
+                    try:
+                        run = simulate_section(job.case, section, fmu)
+                    except RailvalError as exc:
+                        yield j, failed(section.id, exc)
+                    else:
+                        yield j, SectionOutcome(section.id, run)

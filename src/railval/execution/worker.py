@@ -23,6 +23,7 @@ import sys
 import threading
 import time
 from collections.abc import Generator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -97,11 +98,28 @@ def init_worker(path: str, options: dict[str, Any], capture: str | None = None) 
         _WORKER["error"] = exc  # an initializer error would only break the pool
 
 
-def run_section(case: Case, section: Section, track: Any = None) -> SectionRun:
-    """One section with this worker's FMU (:func:`init_worker`)."""
+@dataclass(frozen=True)
+class Task:
+    """A section scheduled on a pool: its job (the index of its case among those the
+    executor runs at once: a sweep's variants) and its timeout [s]."""
+
+    job: int
+    section: str
+    limit_s: float
+
+    @property
+    def key(self) -> str:
+        """The section's name in the output capture (:mod:`.capture`): unique among the
+        jobs (two variants run sections of one id)."""
+        return f"{self.job}.{self.section}"
+
+
+def run_section(case: Case, section: Section, track: Any = None, key: str = "") -> SectionRun:
+    """One section with this worker's FMU (:func:`init_worker`); ``key``: its name in the
+    output capture (:attr:`Task.key`; default the section id)."""
     capture: OutputCapture | None = _WORKER.get("capture")
     if capture is not None:
-        capture.begin(section.id)
+        capture.begin(key or section.id)
     try:
         if "error" in _WORKER:
             raise _WORKER["error"]
@@ -197,19 +215,20 @@ def _gone(pid: int) -> bool:
     return False
 
 
-def with_output(outcome: SectionOutcome, capture: Path | None) -> SectionOutcome:
-    """``outcome`` with what its worker wrote to stdout/stderr during the section."""
-    output = read_output(capture, outcome.section)
+def with_output(outcome: SectionOutcome, capture: Path | None, key: str) -> SectionOutcome:
+    """``outcome`` with what its worker wrote to stdout/stderr during the section
+    (``key``: its name in the capture, :attr:`Task.key`)."""
+    output = read_output(capture, key)
     return dataclasses.replace(outcome, output=output) if output else outcome
 
 
 def collect(
-    futures: Mapping[Any, tuple[str, float]],
+    futures: Mapping[Any, Task],
     capture: Path | None,
     stop: threading.Event | None = None,
-) -> Generator[SectionOutcome, None, None]:
-    """The outcomes of the sections whose pool futures are ``futures`` (future ->
-    (section id, its timeout [s])), in completion order, each with the FMU's output
+) -> Generator[tuple[int, SectionOutcome], None, None]:
+    """The outcomes of the sections whose pool futures are ``futures`` (future -> its
+    :class:`Task`), in completion order, each with its job and the FMU's output
     (``capture``: the folder of :mod:`.capture`, ``None`` when not captured).
 
     A worker seen gone while its section's future is pending, without the pool's word
@@ -232,17 +251,17 @@ def collect(
         for future in done:
             pending.discard(future)
             gone_since.pop(future, None)
-            sid, limit_s = futures[future]
-            outcome = outcome_of(sid, future, limit_s)
+            task = futures[future]
+            outcome = outcome_of(task.section, future, task.limit_s)
             if outcome.failure in ("worker", "timeout") and capture is not None:
                 end_fmu_processes(capture)
-            yield with_output(outcome, capture)
+            yield task.job, with_output(outcome, capture, task.key)
         if capture is None:
             continue
         now = time.monotonic()
         for future in list(pending):
-            sid, _ = futures[future]
-            pid = section_worker(capture, sid)
+            task = futures[future]
+            pid = section_worker(capture, task.key)
             if pid is None or not _gone(pid):
                 continue
             if now - gone_since.setdefault(future, now) < SILENT_EXIT_GRACE_S:
@@ -252,9 +271,10 @@ def collect(
             future.cancel()
             pending.discard(future)
             end_fmu_processes(capture)
-            yield with_output(
-                SectionOutcome(sid, failure="worker", reason=ended_reason(sid, 0)), capture
+            outcome = SectionOutcome(
+                task.section, failure="worker", reason=ended_reason(task.section, 0)
             )
+            yield task.job, with_output(outcome, capture, task.key)
 
 
 def end_fmu_processes(capture: Path, *, all_workers: bool = False) -> None:
