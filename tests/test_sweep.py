@@ -195,6 +195,22 @@ def test_an_edited_sweep_bag_is_named_even_re_hashed(
 
     assert "data/variants/01: the variant's run bag is missing" in edited("removed", removed)
 
+    def outside(bag: Path) -> None:
+        path = bag / "data" / "sweep.json"
+        table = json.loads(path.read_text())
+        table["variants"][0]["bag"] = "../../.."
+        path.write_text(json.dumps(table))
+
+    assert "variant 1 names no folder variants/NN ('../../..')" in edited("outside", outside)
+
+    def not_a_table(bag: Path) -> None:
+        path = bag / "data" / "sweep.json"
+        table = json.loads(path.read_text())
+        table["variants"] = ["x", 1]
+        path.write_text(json.dumps(table))
+
+    assert "variant 1 names no folder variants/NN (None)" in edited("shape", not_a_table)
+
 
 @pytest.mark.slow
 def test_the_boundary_found_lies_between_its_two_verdicts(cases: dict[str, Path]) -> None:

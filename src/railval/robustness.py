@@ -616,38 +616,11 @@ def run_setting(
     InputError
         A zone without a count, or more sections asked for than the zone has.
     """
-    ks = []
-    for zone, size in zip(pool.zones, pool.sizes, strict=True):
-        k = per_zone.get(zone)
-        if k is None:
-            raise InputError(f"no number of sections given for zone {zone}")
-        if not 1 <= k <= size:
-            raise InputError(f"zone {zone} has {size} section(s); cannot choose {k}")
-        ks.append(int(k))
+    ks = _counts(pool, per_zone)
     total_combinations = combinations_count(pool.sizes, ks)
     nq = len(pool.quantities)
-    starts = np.cumsum([0, *pool.sizes])
-    table_rows = [math.comb(n, k) for n, k in zip(pool.sizes, ks, strict=True)]
-    fits = sum(table_rows) * nq * 4 * 8 <= TABLE_LIMIT_BYTES
-    if exact is None:
-        exact = fits and total_combinations <= exact_limit
-    if fits:
-        tables = np.concatenate(
-            [_subset_table(pool.stats[starts[z] : starts[z + 1]], k) for z, k in enumerate(ks)]
-        )
-        offsets = np.cumsum([0, *table_rows[:-1]]).astype(np.int64)
-        counts = np.array(table_rows, dtype=np.int64)
-        picks = np.zeros(0, dtype=np.int64)
-    elif exact:
-        raise InputError(
-            f"{total_combinations:,} combinations of {ks} of {list(pool.sizes)} sections are "
-            "too many to enumerate; sample them instead"
-        )
-    else:  # draw the sections of each combination directly
-        tables = pool.stats
-        offsets = starts[:-1].astype(np.int64)
-        counts = np.array(pool.sizes, dtype=np.int64)
-        picks = np.array(ks, dtype=np.int64)
+    layout = _layout(pool, ks, total_combinations, exact, exact_limit)
+    exact = layout.exact
     evaluated = total_combinations if exact else int(samples)
     if exact and evaluated > 2**62:
         raise InputError(f"{evaluated} combinations are too many to enumerate")
@@ -662,9 +635,9 @@ def run_setting(
     hist = np.zeros((1, 1, 1, 1), dtype=np.int64)  # no histograms
 
     def kernel(total, block, keep, values, hi, hist, validated, fails, maxima, first=0):  # type: ignore[no-untyped-def]
-        _run_blocks(tables, offsets, counts, pool.shift, pool.limits, pool.ddof,
-                    pool.min_values, seed, first, total, block, exact, keep, values, hi,
-                    hist, validated, fails, maxima, picks)  # fmt: skip
+        _run_blocks(layout.tables, layout.offsets, layout.counts, pool.shift, pool.limits,
+                    pool.ddof, pool.min_values, seed, first, total, block, exact, keep, values,
+                    hi, hist, validated, fails, maxima, layout.picks)  # fmt: skip
 
     if box and not keep:
         # the histogram range from a pilot of the first block's combinations
@@ -680,31 +653,13 @@ def run_setting(
         if progress is not None:
             progress(evaluated, evaluated)
     else:  # in chunks, each with its own blocks, summed: the same counts
-        chunk_block = max(65_536, -(-PROGRESS_CHUNK // MAX_BLOCKS))
-        for first in range(0, evaluated, PROGRESS_CHUNK):
-            size = min(PROGRESS_CHUNK, evaluated - first)
-            nb = -(-size // chunk_block)
-            v, f = np.zeros(nb, np.int64), np.zeros((nb, nq, 4), np.int64)
-            m = np.zeros((nb, nq, 2))
-            h = (
-                np.zeros((nb, *hist.shape[1:]), np.int64)
-                if hist.ndim == 4 and hist.shape[3] > 1
-                else hist
-            )
-            kernel(size, chunk_block, False, values, hi, h, v, f, m, first)
-            validated[0] += v.sum()
-            fails[0] += f.sum(axis=0)
-            maxima[0] = np.maximum(maxima[0], m.max(axis=0))
-            if h is not hist:
-                hist[0] += h.sum(axis=0)
-            progress(first + size, evaluated)
+        _in_chunks(kernel, evaluated, nq, values, hi, hist, validated, fails, maxima, progress)
     if values_out is not None and keep:
         values_out.append(values)
     n_valid = int(validated.sum())
     share = n_valid / evaluated
     ci = (share, share) if exact else wilson(n_valid, evaluated)
     fail_totals = fails.sum(axis=0)
-    top = maxima.max(axis=0)
     failures = {
         q: {
             "mean": float(fail_totals[i, 0] / evaluated),
@@ -719,12 +674,7 @@ def run_setting(
         for i, q in enumerate(pool.quantities):
             boxes[q] = {name: _box_exact(values[:, i, k]) for k, name in enumerate(("mean", "std"))}
     elif box:
-        totals = hist.sum(axis=0)
-        for i, q in enumerate(pool.quantities):
-            boxes[q] = {
-                name: _box_histogram(totals[i, k], float(hi[i, k]), float(top[i, k]))
-                for k, name in enumerate(("mean", "std"))
-            }
+        boxes = _histogram_boxes(pool, hist, hi, maxima.max(axis=0))
     return Setting(
         per_zone=dict(zip(pool.zones, ks, strict=True)),
         combinations=total_combinations,
@@ -738,6 +688,111 @@ def run_setting(
         box=boxes,
         design_errors=tuple(design_errors),
     )
+
+
+def _counts(pool: Pool, per_zone: Mapping[int, int]) -> list[int]:
+    """Sections to choose in each of the pool's zones, checked."""
+    ks = []
+    for zone, size in zip(pool.zones, pool.sizes, strict=True):
+        k = per_zone.get(zone)
+        if k is None:
+            raise InputError(f"no number of sections given for zone {zone}")
+        if not 1 <= k <= size:
+            raise InputError(f"zone {zone} has {size} section(s); cannot choose {k}")
+        ks.append(int(k))
+    return ks
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """What the kernel draws from: each zone's table of subset statistics (one row per
+    combination of the zone's sections, where they fit in memory) or the sections
+    themselves (``picks``: how many to draw per zone), and whether to enumerate."""
+
+    tables: np.ndarray
+    offsets: np.ndarray
+    counts: np.ndarray
+    picks: np.ndarray
+    exact: bool
+
+
+def _layout(pool: Pool, ks: list[int], total: int, exact: bool | None, exact_limit: int) -> _Layout:
+    nq = len(pool.quantities)
+    starts = np.cumsum([0, *pool.sizes])
+    table_rows = [math.comb(n, k) for n, k in zip(pool.sizes, ks, strict=True)]
+    fits = sum(table_rows) * nq * 4 * 8 <= TABLE_LIMIT_BYTES
+    if exact is None:
+        exact = fits and total <= exact_limit
+    if fits:
+        tables = np.concatenate(
+            [_subset_table(pool.stats[starts[z] : starts[z + 1]], k) for z, k in enumerate(ks)]
+        )
+        offsets = np.cumsum([0, *table_rows[:-1]]).astype(np.int64)
+        counts = np.array(table_rows, dtype=np.int64)
+        return _Layout(tables, offsets, counts, np.zeros(0, dtype=np.int64), bool(exact))
+    if exact:
+        raise InputError(
+            f"{total:,} combinations of {ks} of {list(pool.sizes)} sections are "
+            "too many to enumerate; sample them instead"
+        )
+    # draw the sections of each combination directly
+    return _Layout(
+        pool.stats,
+        starts[:-1].astype(np.int64),
+        np.array(pool.sizes, dtype=np.int64),
+        np.array(ks, dtype=np.int64),
+        False,
+    )
+
+
+def _in_chunks(
+    kernel: Callable[..., None],
+    evaluated: int,
+    nq: int,
+    values: np.ndarray,
+    hi: np.ndarray,
+    hist: np.ndarray,
+    validated: np.ndarray,
+    fails: np.ndarray,
+    maxima: np.ndarray,
+    progress: Callable[[int, int], None],
+) -> None:
+    """The kernel over chunks of ``PROGRESS_CHUNK`` combinations, each with its own
+    blocks, summed into the first block's counts (the same totals), with ``progress``
+    after each."""
+    chunk_block = max(65_536, -(-PROGRESS_CHUNK // MAX_BLOCKS))
+    for first in range(0, evaluated, PROGRESS_CHUNK):
+        size = min(PROGRESS_CHUNK, evaluated - first)
+        nb = -(-size // chunk_block)
+        v, f = np.zeros(nb, np.int64), np.zeros((nb, nq, 4), np.int64)
+        m = np.zeros((nb, nq, 2))
+        h = (
+            np.zeros((nb, *hist.shape[1:]), np.int64)
+            if hist.ndim == 4 and hist.shape[3] > 1
+            else hist
+        )
+        kernel(size, chunk_block, False, values, hi, h, v, f, m, first)
+        validated[0] += v.sum()
+        fails[0] += f.sum(axis=0)
+        maxima[0] = np.maximum(maxima[0], m.max(axis=0))
+        if h is not hist:
+            hist[0] += h.sum(axis=0)
+        progress(first + size, evaluated)
+
+
+def _histogram_boxes(
+    pool: Pool, hist: np.ndarray, hi: np.ndarray, top: np.ndarray
+) -> dict[str, dict[str, BoxStats]]:
+    """The box-plot statistics of each quantity's normalised mean and std from the
+    blocks' histograms (``hi``: their ranges; ``top``: the largest values seen)."""
+    totals = hist.sum(axis=0)
+    return {
+        q: {
+            name: _box_histogram(totals[i, k], float(hi[i, k]), float(top[i, k]))
+            for k, name in enumerate(("mean", "std"))
+        }
+        for i, q in enumerate(pool.quantities)
+    }
 
 
 def enumeration_rate(pool: Pool, per_zone: Mapping[int, int], seconds: float = 0.3) -> float:

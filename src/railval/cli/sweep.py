@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -150,50 +150,18 @@ def _run(plan: Any, settings: Any, tolerance: float | None, quiet: bool) -> tupl
 
     from railval.evidence.sweep_bag import sweep_bag
     from railval.execution import make_executor
-    from railval.sweep import find_boundary, run_variants, sweep_table
+    from railval.sweep import find_boundary, sweep_table
 
     case = plan.case
-    count = len(plan.chosen) * len(case.sections)
     executor = make_executor(
         settings.workers,
-        count,
+        len(plan.chosen) * len(case.sections),
         settings.section_timeout_s,
         scheduler=settings.scheduler,
         dask_local=settings.dask_local,
     )
-    archive_cm = sweep_bag(case) if settings.save else contextlib.nullcontext()
-    with archive_cm as archive:
-        done: list[Any] = []
-
-        def run(chosen: list[Any]) -> list[Any]:
-            first = len(done)
-            if not quiet:
-                err_console.print(
-                    f"{len(chosen)} variant(s) x {len(case.sections)} sections on the "
-                    f"{executor.name} executor ...",
-                    highlight=False,
-                )
-
-            def scored(i: int, result: Any) -> Path | None:
-                if not quiet:
-                    label = chosen[i].label
-                    err_console.print(
-                        f"  variant {escape(label)}: {result.method2.verdict}", highlight=False
-                    )
-                return None if archive is None else archive.save(first + i + 1, result)
-
-            ran = run_variants(
-                case,
-                plan.fmu_path,
-                chosen,
-                settings,
-                check=plan.checked,
-                executor=executor,
-                on_scored=scored,
-            )
-            done.extend(ran)
-            return ran
-
+    with sweep_bag(case) if settings.save else contextlib.nullcontext() as archive:
+        run = _Batches(plan, settings, executor, archive, quiet)
         boundary = None
         if plan.bounded is not None:
             name, low, high = plan.bounded
@@ -202,12 +170,54 @@ def _run(plan: Any, settings: Any, tolerance: float | None, quiet: bool) -> tupl
         else:
             run(plan.chosen)
         if archive is None:
-            return done, boundary, None
+            return run.done, boundary, None
         variables = plan.description.variable_map()
-        unit = {n: (variables[n].unit or "") for v in done for n in v.variant.values}
-        folders = [f"variants/{v.bag.name}" for v in done]
-        archive.finish(sweep_table(case, done, unit, boundary, folders))
-    return done, boundary, archive.target
+        unit = {n: (variables[n].unit or "") for v in run.done for n in v.variant.values}
+        folders = [f"variants/{v.bag.name}" for v in run.done]
+        archive.finish(sweep_table(case, run.done, unit, boundary, folders))
+    return run.done, boundary, archive.target
+
+
+@dataclass
+class _Batches:
+    """Runs batches of variants on the sweep's executor, numbering them for the sweep's
+    bag in the order they run (``done``), each archived as soon as it is scored."""
+
+    plan: Any
+    settings: Any
+    executor: Any
+    archive: Any  # railval.evidence.sweep_bag.SweepWriter, or None: nothing saved
+    quiet: bool
+    done: list[Any] = field(default_factory=list)
+
+    def __call__(self, chosen: list[Any]) -> list[Any]:
+        from railval.sweep import run_variants
+
+        first = len(self.done)
+        self._say(
+            f"{len(chosen)} variant(s) x {len(self.plan.case.sections)} sections on the "
+            f"{self.executor.name} executor ..."
+        )
+
+        def scored(i: int, result: Any) -> Path | None:
+            self._say(f"  variant {chosen[i].label}: {result.method2.verdict}")
+            return None if self.archive is None else self.archive.save(first + i + 1, result)
+
+        ran = run_variants(
+            self.plan.case,
+            self.plan.fmu_path,
+            chosen,
+            self.settings,
+            check=self.plan.checked,
+            executor=self.executor,
+            on_scored=scored,
+        )
+        self.done.extend(ran)
+        return ran
+
+    def _say(self, text: str) -> None:
+        if not self.quiet:
+            err_console.print(escape(text), highlight=False)
 
 
 @dataclass(frozen=True)

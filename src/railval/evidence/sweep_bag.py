@@ -26,6 +26,7 @@ import contextlib
 import html
 import json
 import math
+import re
 import sys
 import uuid
 from collections.abc import Iterator
@@ -235,40 +236,47 @@ def _svg(symbol: str, x_name: str, unit: str, by_series: dict[str, list[Any]]) -
         f'text-anchor="middle">{html.escape(label)}</text>'
     )
     for k, (name, points) in enumerate(by_series.items()):
-        colour = COLOURS[k % len(COLOURS)]
-        for which, dash in ((1, ""), (2, ' stroke-dasharray="5,3"')):
-            finite = [(p[0], p[which]) for p in points if p[which] is not None]
-            if len(finite) > 1:
-                path = " ".join(f"{px(x):.1f},{py(y):.1f}" for x, y in finite)
-                out.append(
-                    f'<polyline points="{path}" fill="none" stroke="{colour}"'
-                    f' stroke-width="1.5"{dash}/>'
-                )
-            for x, y in finite:
-                title = f"{'|mean|' if which == 1 else 'std'}/limit {abs(y):.3g} at {x:.6g}"
-                if name:
-                    title += f" ({name})"
-                shape = (
-                    f'<circle cx="{px(x):.1f}" cy="{py(y):.1f}" r="3"'
-                    if which == 1
-                    else f'<rect x="{px(x) - 3:.1f}" y="{py(y) - 3:.1f}" width="6" height="6"'
-                )
-                out.append(
-                    f'{shape} fill="{colour}"><title>{html.escape(title)}</title>'
-                    f"{'</circle>' if which == 1 else '</rect>'}"
-                )
+        out.extend(_svg_series(points, name, COLOURS[k % len(COLOURS)], px, py))
     out.append("</svg>")
     return "".join(out)
 
 
+def _svg_series(points: list[Any], name: str, colour: str, px: Any, py: Any) -> list[str]:
+    """One series' lines and markers (``px``, ``py``: value -> pixel)."""
+    out = []
+    for which, dash in ((1, ""), (2, ' stroke-dasharray="5,3"')):
+        finite = [(p[0], p[which]) for p in points if p[which] is not None]
+        if len(finite) > 1:
+            path = " ".join(f"{px(x):.1f},{py(y):.1f}" for x, y in finite)
+            out.append(
+                f'<polyline points="{path}" fill="none" stroke="{colour}"'
+                f' stroke-width="1.5"{dash}/>'
+            )
+        for x, y in finite:
+            title = f"{'|mean|' if which == 1 else 'std'}/limit {abs(y):.3g} at {x:.6g}"
+            if name:
+                title += f" ({name})"
+            shape = (
+                f'<circle cx="{px(x):.1f}" cy="{py(y):.1f}" r="3"'
+                if which == 1
+                else f'<rect x="{px(x) - 3:.1f}" y="{py(y) - 3:.1f}" width="6" height="6"'
+            )
+            out.append(
+                f'{shape} fill="{colour}"><title>{html.escape(title)}</title>'
+                f"{'</circle>' if which == 1 else '</rect>'}"
+            )
+    return out
+
+
 def render_sweep_report(payload: dict[str, Any]) -> str:
-    """The sweep's self-contained HTML report."""
+    """The sweep's self-contained HTML report: what was swept, the table, the boundary
+    and each quantity's chart."""
+    parts = [*_report_head(payload), *_report_table(payload), *_report_charts(payload)]
+    return "\n".join([*parts, "</body></html>"]) + "\n"
+
+
+def _report_head(payload: dict[str, Any]) -> list[str]:
     e = html.escape
-    variants = payload["variants"]
-    names = list(dict.fromkeys(n for v in variants for n in v["values"]))
-    units = payload.get("units", {})
-    x_name, series = chart_series(payload)
-    synthetic = payload.get("synthetic")
     head = [
         "<!doctype html><html lang='en'><head><meta charset='utf-8'>",
         f"<title>railval sweep: {e(payload['case'])}</title>",
@@ -279,16 +287,24 @@ def render_sweep_report(payload: dict[str, Any]) -> str:
         "</style></head><body>",
         f"<h1>Sweep of case {e(payload['case'])}</h1>",
         f"<p>railval {e(str(payload.get('railval', '')))}, profile "
-        f"{e(str(payload.get('profile', '')))}, {len(variants)} variant(s), "
+        f"{e(str(payload.get('profile', '')))}, {len(payload['variants'])} variant(s), "
         f"written {e(str(payload.get('created_utc', '')))}</p>",
     ]
-    if synthetic:
+    if payload.get("synthetic"):
         head.append("<p class='warn'>SYNTHETIC measurements: not evidence about a vehicle.</p>")
     if payload.get("provisional_limits"):
         head.append(
             "<p class='warn'>Provisional validation limits (not verified against the "
             f"standard): {e(', '.join(payload['provisional_limits']))}.</p>"
         )
+    return head
+
+
+def _report_table(payload: dict[str, Any]) -> list[str]:
+    e = html.escape
+    variants = payload["variants"]
+    names = list(dict.fromkeys(n for v in variants for n in v["values"]))
+    units = payload.get("units", {})
     rows = ["<table><tr><th>variant</th>"]
     rows += [f"<th>{e(n)} [{e(units.get(n) or '-')}]</th>" for n in names]
     rows.append(
@@ -323,6 +339,12 @@ def render_sweep_report(payload: dict[str, Any]) -> str:
                 f"<p class='warn'>{e(boundary['parameter'])}: no boundary found: "
                 f"{e(boundary['reason'])}</p>"
             )
+    return rows
+
+
+def _report_charts(payload: dict[str, Any]) -> list[str]:
+    e = html.escape
+    x_name, series = chart_series(payload)
     charts = [
         "<h2>Normalised values against the parameter</h2>",
         "<p>Per quantity: |mean| / limit (solid, circles) and std / limit (dashed, "
@@ -331,6 +353,7 @@ def render_sweep_report(payload: dict[str, Any]) -> str:
         f"{CHART_CAP:g} are drawn at {CHART_CAP:g}; values that are not finite are left "
         "out (the table names them). Series (colours): the other parameters' values.</p>",
     ]
+    unit = payload.get("units", {}).get(x_name, "")
     for symbol, by_series in series.items():
         legend = "; ".join(
             f"<span style='color:{COLOURS[k % len(COLOURS)]}'>&#9632;</span> {e(n)}"
@@ -338,11 +361,11 @@ def render_sweep_report(payload: dict[str, Any]) -> str:
             if n
         )
         charts.append(
-            f"<figure>{_svg(symbol, x_name, units.get(x_name, ''), by_series)}"
+            f"<figure>{_svg(symbol, x_name, unit, by_series)}"
             + (f"<figcaption>{legend}</figcaption>" if legend else "")
             + "</figure>"
         )
-    return "\n".join([*head, *rows, *charts, "</body></html>"]) + "\n"
+    return charts
 
 
 def is_sweep(files: Any) -> bool:
@@ -364,7 +387,28 @@ def variant_folders(files: Any) -> tuple[dict[str, Any], list[str]]:
         raise InputError(f"{SWEEP}: cannot be read: {exc}", path=files.path) from exc
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise InputError(f"{SWEEP}: not a railval sweep table ({FORMAT!r})", path=files.path)
-    folders = [f"data/{v.get('bag')}" for v in payload.get("variants", []) if v.get("bag")]
+    variants = payload.get("variants")
+    if not isinstance(variants, list) or not variants:
+        raise InputError(f"{SWEEP}: no list of variants", path=files.path)
+    folders = []
+    for k, v in enumerate(variants):
+        bag = v.get("bag") if isinstance(v, dict) else None
+        # exactly variants/NN: a folder named otherwise (../, an absolute path) is refused
+        if not isinstance(bag, str) or re.fullmatch(r"variants/[0-9]{2,}", bag) is None:
+            raise InputError(
+                f"{SWEEP}: variant {k + 1} names no folder variants/NN ({bag!r})", path=files.path
+            )
+        quantities = v.get("quantities")
+        if not isinstance(quantities, list) or not all(isinstance(q, dict) for q in quantities):
+            raise InputError(f"{SWEEP}: variant {bag} has no list of quantities", path=files.path)
+        if not isinstance(v.get("values"), dict):
+            raise InputError(f"{SWEEP}: variant {bag} has no parameter values", path=files.path)
+        folders.append(f"data/{bag}")
+    if len(set(folders)) != len(folders):
+        raise InputError(f"{SWEEP}: a variant folder is named twice", path=files.path)
+    files_listed = payload.get("files")
+    if not isinstance(files_listed, list) or not all(isinstance(n, str) for n in files_listed):
+        raise InputError(f"{SWEEP}: no list of its files", path=files.path)
     return payload, folders
 
 
@@ -383,9 +427,12 @@ def sweep_inconsistencies(files: Any, payload: dict[str, Any], say: Any) -> None
         except (KeyError, FileNotFoundError, ValueError, OSError):
             say(f"{where}: its run's method2.json or robustness.json cannot be read")
             continue
+        if not isinstance(method2, dict) or not isinstance(robustness, list):
+            say(f"{where}: its run's method2.json or robustness.json is not a run's")
+            continue
         if v.get("verdict") != method2.get("verdict"):
             say(f"{where}: verdict {v.get('verdict')!r}, its run says {method2.get('verdict')!r}")
-        by_id = {q["quantity"]: q for q in method2.get("quantities", [])}
+        by_id = {q.get("quantity"): q for q in method2.get("quantities", []) if isinstance(q, dict)}
         for q in v.get("quantities", []):
             run_q = by_id.get(q.get("quantity"), {})
             for key in ("normalised_mean", "normalised_std", "passed"):
@@ -394,14 +441,19 @@ def sweep_inconsistencies(files: Any, payload: dict[str, Any], say: Any) -> None
                         f"{where}: {q.get('quantity')}.{key} is {q.get(key)!r}, its run's "
                         f"method2.json has {run_q.get(key)!r}"
                     )
-        share = robustness[0].get("share_validated") if robustness else None
+        first = robustness[0] if robustness and isinstance(robustness[0], dict) else {}
+        share = first.get("share_validated")
         if differs(v.get("robustness_share"), share):
             say(f"{where}: robustness share {v.get('robustness_share')!r}, its run has {share!r}")
     name = "data/sweep.csv"
     if not files.exists(name):
         say(f"{name} is missing")
     else:
-        table = pd.read_csv(io.BytesIO(files.read_bytes(name)))
+        try:
+            table = pd.read_csv(io.BytesIO(files.read_bytes(name)))
+        except (ValueError, UnicodeDecodeError) as exc:
+            say(f"{name}: cannot be read: {exc}")
+            return
         want = sweep_frame(payload)
         if list(table.columns) != list(want.columns) or len(table) != len(want):
             say(f"{name}: {len(table)} rows, columns {list(table.columns)}: not {SWEEP}'s table")

@@ -109,9 +109,10 @@ class Task:
 
     @property
     def key(self) -> str:
-        """The section's name in the output capture (:mod:`.capture`): unique among the
-        jobs (two variants run sections of one id)."""
-        return f"{self.job}.{self.section}"
+        """The section's name in the output capture (:mod:`.capture`): its id in the
+        first job, ``ID@J`` in job J (two variants run sections of one id; ``@`` is in
+        no section id)."""
+        return self.section if self.job == 0 else f"{self.section}@{self.job}"
 
 
 def run_section(case: Case, section: Section, track: Any = None, key: str = "") -> SectionRun:
