@@ -461,6 +461,34 @@ def test_csv_and_parquet_files_give_the_same_values(
 
 
 @pytest.mark.slow
+def test_per_section_draws_give_one_case_whatever_the_workers(tmp_path: Path) -> None:
+    """A recipe with draws = "per-section", scatter and sensor noise: its truth runs on
+    the local pool give the same case, bit for bit, on 1 worker (sections in order) and
+    on 2 (interleaved); its measurements differ from the same recipe's sequential draws
+    (other random numbers, the same tracks), and the case checks clean."""
+    recipe = RECIPE.format(name="drawn", fmu=ROOT / "fmus" / "RailCoach" / "fmi2", truth="")
+    recipe = recipe.replace("seed = 7\n", 'seed = 7\ndraws = "per-section"\n')
+    recipe += "[scatter]\nmu_tread = 0.08\n\n[sensor]\nnoise_fraction = 0.03\n"
+    (tmp_path / "per-section.toml").write_text(recipe)
+    (tmp_path / "sequential.toml").write_text(recipe.replace('draws = "per-section"\n', ""))
+    one = synthesize_case(tmp_path / "per-section.toml", tmp_path / "w1", workers=1).root
+    two = synthesize_case(tmp_path / "per-section.toml", tmp_path / "w2", workers=2).root
+    seq = synthesize_case(tmp_path / "sequential.toml", tmp_path / "seq").root
+    assert check_case(load_case(two)).problems == []
+    names = sorted(p.name for p in (one / "measured").glob("*.parquet"))
+    assert len(names) == 12
+    differs = 0
+    for name in names:
+        a = pd.read_parquet(one / "measured" / name)
+        pd.testing.assert_frame_equal(a, pd.read_parquet(two / "measured" / name), check_exact=True)
+        differs += not a.equals(pd.read_parquet(seq / "measured" / name))
+        pd.testing.assert_frame_equal(
+            pd.read_parquet(one / "track" / name), pd.read_parquet(seq / "track" / name)
+        )
+    assert differs == len(names)
+
+
+@pytest.mark.slow
 def test_committed_demo_case_is_what_its_recipe_writes(tmp_path: Path) -> None:
     """cases/coach-demo must be reproducible from cases/recipes/coach-demo.toml: a model
     change that is not followed by `railval synth ... --force` fails here."""

@@ -23,7 +23,7 @@ from scipy import signal as sps
 
 from railval.case import Case, Section, load_case
 from railval.characteristic import filter_extent
-from railval.errors import InputError
+from railval.errors import InputError, SimulationError
 from railval.io import atomic_directory, read_toml
 from railval.schema import Key, read_table, unknown_key
 from railval.simulation import prepare_fmu, simulate_section
@@ -85,6 +85,12 @@ def _ranges(value: list[Any]) -> str | None:
     return None if ok else f"expected a list of [low, high] radius pairs in m, got {value!r}"
 
 
+# how the measurements' random draws (per-section scatter, sensor noise) are made:
+# "sequential": one generator for the whole case, section after section, the truth runs
+# one after the other in this process (the order of the recipes written before);
+# "per-section": a generator of its own per section (seed and section index), so that
+# the truth runs go to an executor, in parallel, in any order, with the same result
+DRAWS = ("sequential", "per-section")
 PER_ZONE = ("radius_m", "cant_mm", "cant_deficiency_mm", "section_length_m")
 RECIPE_SCHEMA: dict[str, dict[str, Key]] = {
     "recipe": {
@@ -106,6 +112,7 @@ RECIPE_SCHEMA: dict[str, dict[str, Key]] = {
         "input_interpolation": Key(str, "linear", choices=("linear", "cubic")),
         "irregularity": Key(str, "low", choices=tuple(LEVELS)),
         "measured_as": Key(str, "sections", choices=("sections", "recording")),
+        "draws": Key(str, "sequential", choices=DRAWS),
     },
     "sensor": {
         "noise_fraction": Key(float, 0.0, minimum=0.0),
@@ -313,9 +320,16 @@ def _case_toml(recipe: dict[str, Any], fmu_rel: str, recipe_text: str) -> str:
 
 
 def synthesize_case(
-    recipe_path: str | Path, out: str | Path, *, force: bool = False, progress: Any = None
+    recipe_path: str | Path,
+    out: str | Path,
+    *,
+    force: bool = False,
+    progress: Any = None,
+    workers: int = 0,
 ) -> Case:
-    """Write the synthetic case of ``recipe_path`` into ``out`` (atomically).
+    """Write the synthetic case of ``recipe_path`` into ``out`` (atomically); the truth
+    runs of a recipe with ``draws = "per-section"`` on ``workers`` processes (0: one
+    per core).
 
     Raises
     ------
@@ -351,7 +365,7 @@ def synthesize_case(
         (partial / "case.toml").write_text(_case_toml(recipe, fmu_rel, recipe_text))
         case = load_case(partial)
         case = dataclasses.replace(case, fmu_path=fmu_source)
-        frames = _measure(case, recipe, rng, progress)
+        frames = _measure(case, recipe, rng, progress, workers)
         if as_recording:
             _write_recording(case, frames, partial / RECORDING)
             (partial / "measured").rmdir()
@@ -396,66 +410,127 @@ def _write_recording(case: Case, frames: dict[str, pd.DataFrame], path: Path) ->
 
 
 def _measure(
-    case: Case, recipe: dict[str, Any], rng: np.random.Generator, progress: Any
+    case: Case,
+    recipe: dict[str, Any],
+    rng: np.random.Generator,
+    progress: Any,
+    workers: int = 0,
 ) -> dict[str, pd.DataFrame]:
     """Run the truth configuration: each section's noisy, band-limited 'measurements',
-    indexed by ``time_s`` from the section start."""
-    frames: dict[str, pd.DataFrame] = {}
+    indexed by ``time_s`` from the section start. With ``draws = "per-section"`` the
+    truth runs go to an executor of ``workers`` processes (0: one per core), each
+    section's draws from its own generator; else one after the other here, every draw
+    from ``rng``."""
+    truth = {**case.start_values, **recipe.get("truth", {})}
+    truth_case = dataclasses.replace(case, start_values=truth)
+    if recipe["recipe"]["draws"] == "per-section":
+        return _measure_on_executor(truth_case, recipe, progress, workers)
     from railval.fmu import Fmu
 
-    truth = {**case.start_values, **recipe.get("truth", {})}
-    scatter = recipe.get("scatter", {})
-    sensor = recipe.get("sensor", {})
-    rate = case.output_rate_hz
-    truth_case = dataclasses.replace(case, start_values=truth)
-    bandwidth = float(sensor.get("bandwidth_hz", 0.0))  # 0: an ideal sensor
-    sos = sps.butter(2, bandwidth, fs=rate, output="sos") if bandwidth > 0 else None
+    frames: dict[str, pd.DataFrame] = {}
     with Fmu(prepare_fmu(case), **case.fmu_options()) as fmu:
         for section in case.sections:
-            values = dict(section.start_values)
-            for name, spread in scatter.items():
-                base = truth.get(name, _default(fmu, name))
-                values[name] = base * (1.0 + float(rng.uniform(-spread, spread)))
+            values = _scattered(section, recipe, truth, fmu, rng)
             run = simulate_section(
                 truth_case, dataclasses.replace(section, start_values=values), fmu
             )
-            # the recording: the section and the processing's filter margin before it
-            # (the rest of the lead-in is the model settling from rest), and the lead-out
-            keep = filter_extent(
-                run.time,
-                section.duration_s,
-                float(case.profile.design.filter_margin_s.value),
-                [
-                    (case.profile.quantities[qid], values)
-                    for qid, _, values in case.simulated_signals(run.outputs)
-                ],
-            )
-            keep = slice(keep.start, None)  # the whole lead-out: a recording goes on
-            columns = {}
-            for sid, spec in case.signals.items():
-                sim = spec.simulated(run.outputs)[keep]
-                # a truth whose wheel lifts gives a Y/Q that is not finite: the file keeps
-                # it (as a recording would show the failure) and `railval case check`
-                # refuses that section; no numpy warning on the way
-                with np.errstate(all="ignore"):
-                    spread = np.std(sim)
-                    noisy = sim + float(sensor.get("noise_fraction", 0.0)) * spread * (
-                        rng.standard_normal(sim.size)
-                    )
-                    noisy = noisy + float(sensor.get("offset_fraction", 0.0)) * spread
-                    if sos is not None:
-                        noisy = sps.sosfilt(sos, noisy - noisy[0]) + noisy[0]
-                columns[sid] = noisy
-            frames[section.id] = pd.DataFrame(
-                columns, index=pd.Index(run.time[keep], name="time_s")
-            )
+            frames[section.id] = _measured_frame(truth_case, section, run, recipe, rng)
             if progress:
                 progress(section.id)
     return frames
 
 
+def section_generator(seed: int, index: int) -> np.random.Generator:
+    """The generator of the ``index``-th section's draws (``draws = "per-section"``)."""
+    return np.random.default_rng([seed, index])
+
+
+def _measure_on_executor(
+    truth_case: Case, recipe: dict[str, Any], progress: Any, workers: int
+) -> dict[str, pd.DataFrame]:
+    from railval.execution import Job, make_executor
+    from railval.fmu import FmuPackage
+
+    seed = int(recipe["recipe"]["seed"])
+    rngs = {s.id: section_generator(seed, k) for k, s in enumerate(truth_case.sections)}
+    fmu_path = prepare_fmu(truth_case)
+    with FmuPackage(fmu_path) as package:
+        variables = {v.name: v for v in package.description.variables}
+    truth = dict(truth_case.start_values)
+    sections = [
+        dataclasses.replace(s, start_values=_scattered(s, recipe, truth, variables, rngs[s.id]))
+        for s in truth_case.sections
+    ]
+    by_id = {s.id: s for s in sections}
+    executor = make_executor(workers, len(sections))
+    frames: dict[str, pd.DataFrame] = {}
+    for _, outcome in executor.run(fmu_path, [Job(truth_case, sections)]):
+        if outcome.run is None:
+            if outcome.error is not None:
+                raise outcome.error
+            raise SimulationError(f"the truth run failed: {outcome.reason}")
+        section = by_id[outcome.section]
+        frames[section.id] = _measured_frame(
+            truth_case, section, outcome.run, recipe, rngs[section.id]
+        )
+        if progress:
+            progress(section.id)
+    return {s.id: frames[s.id] for s in sections}
+
+
+def _scattered(
+    section: Section, recipe: dict[str, Any], truth: dict[str, Any], fmu: Any, rng: Any
+) -> dict[str, Any]:
+    """The section's start values with the truth's parameters scattered (``[scatter]``:
+    relative, uniform); ``fmu``: the FMU's variables by name (or an open FMU)."""
+    values = dict(section.start_values)
+    for name, spread in recipe.get("scatter", {}).items():
+        base = truth.get(name, _default(fmu, name))
+        values[name] = base * (1.0 + float(rng.uniform(-spread, spread)))
+    return values
+
+
+def _measured_frame(
+    truth_case: Case, section: Section, run: Any, recipe: dict[str, Any], rng: Any
+) -> pd.DataFrame:
+    """What the sensors record of a truth run: the section and the processing's filter
+    margin before it (the rest of the lead-in is the model settling from rest) and the
+    whole lead-out, with noise, offset and bandwidth (``[sensor]``)."""
+    sensor = recipe.get("sensor", {})
+    rate = truth_case.output_rate_hz
+    bandwidth = float(sensor.get("bandwidth_hz", 0.0))  # 0: an ideal sensor
+    sos = sps.butter(2, bandwidth, fs=rate, output="sos") if bandwidth > 0 else None
+    keep = filter_extent(
+        run.time,
+        section.duration_s,
+        float(truth_case.profile.design.filter_margin_s.value),
+        [
+            (truth_case.profile.quantities[qid], values)
+            for qid, _, values in truth_case.simulated_signals(run.outputs)
+        ],
+    )
+    keep = slice(keep.start, None)  # the whole lead-out: a recording goes on
+    columns = {}
+    for sid, spec in truth_case.signals.items():
+        sim = spec.simulated(run.outputs)[keep]
+        # a truth whose wheel lifts gives a Y/Q that is not finite: the file keeps it (as
+        # a recording would show the failure) and `railval case check` refuses that
+        # section; no numpy warning on the way
+        with np.errstate(all="ignore"):
+            spread = np.std(sim)
+            noisy = sim + float(sensor.get("noise_fraction", 0.0)) * spread * (
+                rng.standard_normal(sim.size)
+            )
+            noisy = noisy + float(sensor.get("offset_fraction", 0.0)) * spread
+            if sos is not None:
+                noisy = sps.sosfilt(sos, noisy - noisy[0]) + noisy[0]
+        columns[sid] = noisy
+    return pd.DataFrame(columns, index=pd.Index(run.time[keep], name="time_s"))
+
+
 def _default(fmu: Any, name: str) -> float:
-    variable = fmu.variables.get(name)
+    variables = fmu if isinstance(fmu, dict) else fmu.variables
+    variable = variables.get(name)
     if variable is None or variable.start is None:
         raise InputError(f"recipe scatter: '{name}' is not a parameter of the FMU")
     return float(variable.start)

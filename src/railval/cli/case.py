@@ -307,8 +307,18 @@ def synth(
     recipe: Path = typer.Argument(..., help="Recipe TOML of the virtual on-track test."),
     out: Path = typer.Option(..., "--out", "-o", help="Case folder to write."),
     force: bool = typer.Option(False, "--force", help="Replace an existing case folder."),
+    workers: int = typer.Option(
+        0,
+        "--workers",
+        "-w",
+        help="Worker processes for the truth runs of a recipe with draws = "
+        '"per-section" (0: one per core) [default: 0].',
+        show_default=False,
+    ),
 ) -> None:
     """Write a synthetic case: virtual on-track test with a deliberately different truth.
+    A recipe with draws = "per-section" runs its truth simulations on the local pool
+    (each section's random draws its own); otherwise one after the other.
 
     Example: railval synth cases/recipes/coach-demo.toml --out cases/coach-demo --force
     """
@@ -317,7 +327,13 @@ def synth(
 
         total = sum(read_recipe(recipe)["recipe"]["sections_per_zone"])
         task = progress.add_task("measuring (virtual test)", total=total)
-        case = synthesize_case(recipe, out, force=force, progress=lambda _s: progress.advance(task))
+        case = synthesize_case(
+            recipe,
+            out,
+            force=force,
+            progress=lambda _s: progress.advance(task),
+            workers=workers,
+        )
     console.print(
         f"wrote synthetic case [bold]{escape(str(out))}[/] ({len(case.sections)} sections)"
     )
