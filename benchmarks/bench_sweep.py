@@ -60,7 +60,7 @@ def main() -> None:
                     for v in chosen
                 ]
             else:
-                executor = make_executor(args.workers, len(chosen) * len(case.sections))
+                executor = make_executor(settings, len(chosen) * len(case.sections))
                 ran = run_variants(case, fmu, chosen, settings, check=check, executor=executor)
                 swept = [v.result.characteristic for v in ran]
             times[kind].append(time.perf_counter() - began)

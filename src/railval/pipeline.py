@@ -232,13 +232,7 @@ def run_cases(
         As :func:`settle`, for the first case none of whose sections ran.
     """
     settings = settings or RunSettings()
-    executor = executor or make_executor(
-        settings.workers,
-        sum(len(c.sections) for c in cases),
-        settings.section_timeout_s,
-        scheduler=settings.scheduler,
-        dask_local=settings.dask_local,
-    )
+    executor = executor or make_executor(settings, sum(len(c.sections) for c in cases))
     runs = [_CaseRun(case, settings) for case in cases]
     results: list[RunResult | None] = [None] * len(cases)
     began = time.perf_counter()

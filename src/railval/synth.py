@@ -450,6 +450,7 @@ def _measure_on_executor(
 ) -> dict[str, pd.DataFrame]:
     from railval.execution import Job, make_executor
     from railval.fmu import FmuPackage
+    from railval.record import RunSettings
 
     seed = int(recipe["recipe"]["seed"])
     rngs = {s.id: section_generator(seed, k) for k, s in enumerate(truth_case.sections)}
@@ -462,7 +463,7 @@ def _measure_on_executor(
         for s in truth_case.sections
     ]
     by_id = {s.id: s for s in sections}
-    executor = make_executor(workers, len(sections))
+    executor = make_executor(RunSettings(workers=workers), len(sections))
     frames: dict[str, pd.DataFrame] = {}
     for _, outcome in executor.run(fmu_path, [Job(truth_case, sections)]):
         if outcome.run is None:

@@ -153,13 +153,7 @@ def _run(plan: Any, settings: Any, tolerance: float | None, quiet: bool) -> tupl
     from railval.sweep import find_boundary, sweep_table
 
     case = plan.case
-    executor = make_executor(
-        settings.workers,
-        len(plan.chosen) * len(case.sections),
-        settings.section_timeout_s,
-        scheduler=settings.scheduler,
-        dask_local=settings.dask_local,
-    )
+    executor = make_executor(settings, len(plan.chosen) * len(case.sections))
     with sweep_bag(case) if settings.save else contextlib.nullcontext() as archive:
         run = _Batches(plan, settings, executor, archive, quiet)
         boundary = None

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 from railval.case import Case, Section
+from railval.record import RunSettings
 from railval.simulation import SectionRun
 
 if TYPE_CHECKING:
@@ -236,27 +237,21 @@ def start_method() -> str:
     return "fork" if "fork" in available else "spawn"
 
 
-def make_executor(
-    workers: int,
-    sections: int,
-    timeout_s: float | None = None,
-    *,
-    scheduler: str | None = None,
-    dask_local: int | None = None,
-) -> Executor:
-    """The executor of a run: a Dask cluster when ``scheduler`` or ``dask_local`` is given,
-    else ``workers`` isolated local processes (0: one per core), never more than
-    ``sections``; ``timeout_s`` fixes the section timeout."""
+def make_executor(settings: RunSettings, sections: int) -> Executor:
+    """The executor of a run, from its settings whole: a Dask cluster when
+    ``settings.scheduler`` or ``settings.dask_local`` is given, else
+    ``settings.workers`` isolated local processes (0: one per core), never more than
+    ``sections``; ``settings.section_timeout_s`` fixes the section timeout."""
     import os
 
-    if scheduler is not None or dask_local is not None:
+    if settings.scheduler is not None or settings.dask_local is not None:
         from railval.execution.dask import DaskExecutor
 
-        return DaskExecutor(scheduler, dask_local, timeout_s)
+        return DaskExecutor(settings.scheduler, settings.dask_local, settings.section_timeout_s)
     from railval.execution.local import LocalExecutor
 
-    count = max(1, min(workers or os.cpu_count() or 1, sections))
-    return LocalExecutor(count, timeout_s)
+    count = max(1, min(settings.workers or os.cpu_count() or 1, sections))
+    return LocalExecutor(count, settings.section_timeout_s)
 
 
 __all__ = [
