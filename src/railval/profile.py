@@ -403,6 +403,36 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
     _unknown_keys(tree, _LAYOUT, "", r.problems)
     head = tree.get("profile", {})
     design_node = tree.get("design", {})
+    design_values = _design_values(r, design_node)
+    relaxed = _seed_floor(design_values, design_node, r.problems)
+    zones = _zones(r, tree.get("zones", {}))
+    quantities: dict[str, Quantity] = {}
+    for qid, node in tree.get("quantities", {}).items():
+        quantity = _quantity(r, qid, node, zones)
+        if quantity is not None:
+            quantities[qid] = quantity
+    rules = _rules(r, tree.get("rules", {}))
+    if not quantities and not r.problems:
+        r.problems.append("quantities: none defined")
+    if r.problems:
+        raise InputError(
+            "invalid profile", path=origin[-1] if origin else None, problems=r.problems
+        )
+    return Profile(
+        id=str(head.get("id", "unnamed")),
+        title=str(head.get("title", "")),
+        origin=origin,
+        design=Design(**{k: _req(v) for k, v in design_values.items()}),
+        zones=dict(sorted(zones.items())),
+        quantities=quantities,
+        rules=rules,
+        tree=copy.deepcopy(dict(tree)),
+        relaxed=relaxed,
+    )
+
+
+def _design_values(r: _Reader, design_node: Any) -> dict[str, Any]:
+    """``[design]``'s values with their status and source, each checked."""
     design_values = {
         key: r.sourced(design_node, key, "design", kind)
         for key, kind in (
@@ -452,9 +482,13 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
         r.problems.append(
             f"design.equal_sections_per_zone: '{rule.value}' is neither 'error' nor 'warning'"
         )
-    relaxed = _seed_floor(design_values, design_node, r.problems)
+    return design_values
+
+
+def _zones(r: _Reader, nodes: Mapping[str, Any]) -> dict[int, Zone]:
+    """``[zones.N]``, by number."""
     zones: dict[int, Zone] = {}
-    for key, node in tree.get("zones", {}).items():
+    for key, node in nodes.items():
         where = f"zones.{key}"
         try:
             number = int(key)
@@ -469,56 +503,62 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
             zones[number] = Zone(
                 number, r.text(node, "name", where), **{k: _req(v) for k, v in values.items()}
             )
-    quantities: dict[str, Quantity] = {}
-    for qid, node in tree.get("quantities", {}).items():
-        where = f"quantities.{qid}"
-        filt = node.get("filter")
-        stat = node.get("statistic")
-        lim = node.get("limits")
-        sm = node.get("sliding_mean")
-        plaus = node.get("plausible")
-        parts = {
-            "zones": r.sourced(node, "zones", where, list),
-            "ftype": r.sourced(filt, "type", f"{where}.filter", str),
-            "cutoff": r.sourced(filt, "cutoff_hz", f"{where}.filter", list),
-            "order": r.sourced(filt, "order", f"{where}.filter", int),
-            "zero_phase": r.sourced(filt, "zero_phase", f"{where}.filter", bool),
-            "kind": r.sourced(stat, "kind", f"{where}.statistic", str),
-            "percentiles": r.sourced(stat, "percentiles", f"{where}.statistic", list, True),
-            "rule": r.sourced(stat, "signed_max_rule", f"{where}.statistic", str, True),
-            "mean": r.sourced(lim, "mean", f"{where}.limits"),
-            "std": r.sourced(lim, "std", f"{where}.limits"),
-            "plausible": r.sourced(plaus, "characteristic", f"{where}.plausible", list, True),
-            "signal_plausible": r.sourced(plaus, "signal", f"{where}.plausible", list, True),
-        }
-        window = r.sourced(sm, "window_m", f"{where}.sliding_mean") if sm is not None else None
-        step = r.sourced(sm, "step_m", f"{where}.sliding_mean") if sm is not None else None
-        texts = {k: r.text(node, k, where) for k in ("symbol", "unit", "signal_unit", "signal")}
-        _check_quantity(r, where, parts, zones)
-        if r.problems:
-            continue
-        kind = _req(parts["kind"]).value
-        quantities[qid] = Quantity(
-            id=qid,
-            **texts,
-            zones=_req(parts["zones"]),
-            filter=FilterSpec(
-                _req(parts["ftype"]),
-                _req(parts["cutoff"]),
-                _req(parts["order"]),
-                _req(parts["zero_phase"]),
-            ),
-            sliding_mean=SlidingMeanSpec(_req(window), _req(step)) if sm is not None else None,
-            statistic=StatisticSpec(
-                _req(parts["kind"]), parts["percentiles"], parts["rule"] if kind == "max" else None
-            ),
-            limit_mean=_req(parts["mean"]),
-            limit_std=_req(parts["std"]),
-            plausible=parts["plausible"],
-            signal_plausible=parts["signal_plausible"],
-        )
+    return zones
+
+
+def _quantity(r: _Reader, qid: str, node: Any, zones: dict[int, Zone]) -> Quantity | None:
+    """``[quantities.ID]``, or ``None`` when a problem was found (so far)."""
+    where = f"quantities.{qid}"
+    filt = node.get("filter")
+    stat = node.get("statistic")
+    lim = node.get("limits")
+    sm = node.get("sliding_mean")
+    plaus = node.get("plausible")
+    parts = {
+        "zones": r.sourced(node, "zones", where, list),
+        "ftype": r.sourced(filt, "type", f"{where}.filter", str),
+        "cutoff": r.sourced(filt, "cutoff_hz", f"{where}.filter", list),
+        "order": r.sourced(filt, "order", f"{where}.filter", int),
+        "zero_phase": r.sourced(filt, "zero_phase", f"{where}.filter", bool),
+        "kind": r.sourced(stat, "kind", f"{where}.statistic", str),
+        "percentiles": r.sourced(stat, "percentiles", f"{where}.statistic", list, True),
+        "rule": r.sourced(stat, "signed_max_rule", f"{where}.statistic", str, True),
+        "mean": r.sourced(lim, "mean", f"{where}.limits"),
+        "std": r.sourced(lim, "std", f"{where}.limits"),
+        "plausible": r.sourced(plaus, "characteristic", f"{where}.plausible", list, True),
+        "signal_plausible": r.sourced(plaus, "signal", f"{where}.plausible", list, True),
+    }
+    window = r.sourced(sm, "window_m", f"{where}.sliding_mean") if sm is not None else None
+    step = r.sourced(sm, "step_m", f"{where}.sliding_mean") if sm is not None else None
+    texts = {k: r.text(node, k, where) for k in ("symbol", "unit", "signal_unit", "signal")}
+    _check_quantity(r, where, parts, zones)
+    if r.problems:
+        return None
+    kind = _req(parts["kind"]).value
+    return Quantity(
+        id=qid,
+        **texts,
+        zones=_req(parts["zones"]),
+        filter=FilterSpec(
+            _req(parts["ftype"]),
+            _req(parts["cutoff"]),
+            _req(parts["order"]),
+            _req(parts["zero_phase"]),
+        ),
+        sliding_mean=SlidingMeanSpec(_req(window), _req(step)) if sm is not None else None,
+        statistic=StatisticSpec(
+            _req(parts["kind"]), parts["percentiles"], parts["rule"] if kind == "max" else None
+        ),
+        limit_mean=_req(parts["mean"]),
+        limit_std=_req(parts["std"]),
+        plausible=parts["plausible"],
+        signal_plausible=parts["signal_plausible"],
+    )
+
+
+def _rules(r: _Reader, rule_nodes: Any) -> dict[str, Rule]:
+    """``[rules.ID]``: the Method 2 design rules' values and severities."""
     rules: dict[str, Rule] = {}
-    rule_nodes = tree.get("rules", {})
     for rid in RULE_IDS:
         value = r.sourced(rule_nodes, rid, "rules")
         node = rule_nodes.get(rid, {}) if isinstance(rule_nodes, Mapping) else {}
@@ -531,23 +571,7 @@ def _build(tree: Mapping[str, Any], origin: tuple[str, ...]) -> Profile:
             r.problems.append(f"rules.{rid}: must not be negative, got {value.value}")
         if value is not None and severity in SEVERITIES:
             rules[rid] = Rule(rid, value, str(severity))
-    if not quantities and not r.problems:
-        r.problems.append("quantities: none defined")
-    if r.problems:
-        raise InputError(
-            "invalid profile", path=origin[-1] if origin else None, problems=r.problems
-        )
-    return Profile(
-        id=str(head.get("id", "unnamed")),
-        title=str(head.get("title", "")),
-        origin=origin,
-        design=Design(**{k: _req(v) for k, v in design_values.items()}),
-        zones=dict(sorted(zones.items())),
-        quantities=quantities,
-        rules=rules,
-        tree=copy.deepcopy(dict(tree)),
-        relaxed=relaxed,
-    )
+    return rules
 
 
 # the seeds' minima of the Method 2 design ([seed-slides] in docs/sources.md): a profile

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.markup import escape
@@ -89,48 +90,58 @@ def diagnose(
             "[bold red]the bag is NOT intact[/] (railval verify names what changed): the "
             "numbers below come from modified files"
         )
-    case = archived.record.get("case", "")
     if quantity is None:
-        table = compact_table(
-            f"{case}: what drives each quantity (verdict: {verdict}); per quantity the {top} "
-            "sections that change it most: Δ, the change with the section left out"
+        _overview(str(archived.record.get("case", "")), verdict, found, top)
+    else:
+        (d,) = found
+        _one_quantity(d, top)
+    raise typer.Exit(ExitCode.OK if intact else ExitCode.FAILED)
+
+
+def _overview(case: str, verdict: str, found: list[Any], top: int) -> None:
+    """Every quantity with the ``top`` sections that change it most."""
+    table = compact_table(
+        f"{case}: what drives each quantity (verdict: {verdict}); per quantity the {top} "
+        "sections that change it most: Δ, the change with the section left out"
+    )
+    for column in (
+        "quantity",
+        "|mean|/lim",
+        "std/lim",
+        "section",
+        "zone",
+        "Δ|mean|/lim",
+        "Δstd/lim",
+    ):
+        table.add_column(
+            escape(column), justify="left" if column in ("quantity", "section") else "right"
         )
-        for column in (
-            "quantity",
-            "|mean|/lim",
-            "std/lim",
-            "section",
-            "zone",
-            "Δ|mean|/lim",
-            "Δstd/lim",
-        ):
-            table.add_column(
-                escape(column), justify="left" if column in ("quantity", "section") else "right"
+    for d in found:
+        for k, i in enumerate(d.influence[:top]):
+            first = k == 0
+            table.add_row(
+                quantity_label(d.symbol, d.unit) if first else "",
+                _n(d.normalised_mean) if first else "",
+                _n(d.normalised_std) if first else "",
+                i.section,
+                str(i.zone),
+                _signed(i.change_mean),
+                _signed(i.change_std),
+                end_section=k == min(top, len(d.influence)) - 1,
             )
-        for d in found:
-            for k, i in enumerate(d.influence[:top]):
-                first = k == 0
-                table.add_row(
-                    quantity_label(d.symbol, d.unit) if first else "",
-                    _n(d.normalised_mean) if first else "",
-                    _n(d.normalised_std) if first else "",
-                    i.section,
-                    str(i.zone),
-                    _signed(i.change_mean),
-                    _signed(i.change_std),
-                    end_section=k == min(top, len(d.influence)) - 1,
-                )
-        console.print(table)
-        for d in found:
-            for line in d.warnings():
-                console.print(f"[bold red]{escape(line)}[/]", highlight=False)
-        console.print(
-            "details of one quantity: railval diagnose RUN --quantity ID; the report shows "
-            "them as charts",
-            highlight=False,
-        )
-        raise typer.Exit(ExitCode.OK if intact else ExitCode.FAILED)
-    (d,) = found
+    console.print(table)
+    for d in found:
+        for line in d.warnings():
+            console.print(f"[bold red]{escape(line)}[/]", highlight=False)
+    console.print(
+        "details of one quantity: railval diagnose RUN --quantity ID; the report shows "
+        "them as charts",
+        highlight=False,
+    )
+
+
+def _one_quantity(d: Any, top: int) -> None:
+    """One quantity in full: its differences, by zone and by signal, its influence."""
     label = quantity_label(d.symbol, d.unit)
     console.print(
         f"[bold]{label}[/]: |mean|/limit {_n(d.normalised_mean)}, std/limit "
@@ -191,4 +202,3 @@ def diagnose(
             _signed(i.change_std),
         )
     console.print(infl)
-    raise typer.Exit(ExitCode.OK if intact else ExitCode.FAILED)

@@ -142,23 +142,21 @@ def _point_to_bag(case_dir: Path) -> None:
     (case_dir / "case.toml").write_text(tomli_w.dumps(config), encoding="utf-8")
 
 
-def compare(
-    run: ArchivedRun, now: Any, case: Any, simulated: dict[str, pd.DataFrame]
-) -> Reproduction:
-    """Everything archived in ``run`` against the new run ``now``."""
-    from railval.evidence.bag import robustness_dict
+class _Differences:
+    """The differences found so far, each in units of its kind's tolerance."""
 
-    diffs: list[dict[str, Any]] = []
-    exact = [True]
+    def __init__(self) -> None:
+        self.found: list[dict[str, Any]] = []
+        self.exact = True
 
-    def add(file: str, what: str, a: Any, b: Any, scale: float | None) -> None:
+    def add(self, file: str, what: str, a: Any, b: Any, scale: float | None) -> None:
         """Record a difference; ``scale``: the tolerance's unit (None: exact only)."""
         same = (a == b) or (
             isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b)
         )
         if same:
             return
-        exact[0] = False
+        self.exact = False
         try:
             delta = abs(float(b) - float(a))
         except (TypeError, ValueError):
@@ -166,10 +164,38 @@ def compare(
         of = delta / (TOLERANCE * scale) if scale and math.isfinite(delta) else math.inf
         if not math.isfinite(of) and scale is not None and delta == 0:
             of = 0.0
-        diffs.append({"file": file, "what": what, "archived": a, "now": b, "of_tolerance": of})
+        self.found.append({"file": file, "what": what, "archived": a, "now": b, "of_tolerance": of})
 
-    profile = case.profile
-    # characteristic values
+
+def compare(
+    run: ArchivedRun, now: Any, case: Any, simulated: dict[str, pd.DataFrame]
+) -> Reproduction:
+    """Everything archived in ``run`` against the new run ``now``."""
+    diffs = _Differences()
+    _values(run, now, case.profile, diffs)
+    _method2(run, now, diffs)
+    # the verdict, wherever it is written
+    for where, value in (
+        ("method2.json", run.method2.get("verdict")),
+        ("provenance.json", run.record.get("verdict")),
+        ("bag-info.txt", run.bag_info.get("Railval-Verdict")),
+    ):
+        want = now.method2.verdict_text if where == "bag-info.txt" else now.method2.verdict
+        diffs.add(where, "verdict", value, want, None)
+    _robustness(run, now, diffs)
+    _simulated(simulated, now, diffs)
+    verdict_old = str(run.record.get("verdict", ""))
+    if diffs.exact:
+        outcome = "identical"
+    elif all(d["of_tolerance"] <= 1.0 for d in diffs.found):
+        outcome = "within tolerance"
+    else:
+        outcome = "different"
+    return Reproduction(outcome, verdict_old, now.method2.verdict, diffs.found)
+
+
+def _values(run: ArchivedRun, now: Any, profile: Any, diffs: _Differences) -> None:
+    """Every characteristic value, to 1e-9 of its quantity's std limit."""
     keys = ["section", "quantity", "signal"]
     merged = run.values.merge(
         now.characteristic, on=keys, how="outer", suffixes=("_archived", "_now"), indicator=True
@@ -180,10 +206,13 @@ def compare(
         for column in ("simulated", "measured"):
             a, b = row.get(f"{column}_archived"), row.get(f"{column}_now")
             if row["_merge"] != "both":
-                add("characteristic_values", f"{what} ({column})", a, b, None)
+                diffs.add("characteristic_values", f"{what} ({column})", a, b, None)
             else:
-                add("characteristic_values", f"{what} ({column})", float(a), float(b), limit)  # type: ignore[arg-type]
-    # Method 2
+                diffs.add("characteristic_values", f"{what} ({column})", float(a), float(b), limit)  # type: ignore[arg-type]
+
+
+def _method2(run: ArchivedRun, now: Any, diffs: _Differences) -> None:
+    """Every number of every quantity of method2.json."""
     new = now.method2.to_dict()
     old_q = {q["quantity"]: q for q in run.method2.get("quantities", [])}
     for q in new["quantities"]:
@@ -193,39 +222,40 @@ def compare(
             a = old.get(k)
             scale = limit if k in ("mean", "std") else 1.0 if k.startswith("normalised") else None
             if isinstance(v, float) and isinstance(a, float | int) and scale:
-                add("method2.json", f"{q['quantity']}.{k}", float(a), v, scale)
+                diffs.add("method2.json", f"{q['quantity']}.{k}", float(a), v, scale)
             else:
-                add("method2.json", f"{q['quantity']}.{k}", a, v, None)
-    # the verdict, wherever it is written
-    verdict = now.method2.verdict
-    for where, value in (
-        ("method2.json", run.method2.get("verdict")),
-        ("provenance.json", run.record.get("verdict")),
-        ("bag-info.txt", run.bag_info.get("Railval-Verdict")),
-    ):
-        want = now.method2.verdict_text if where == "bag-info.txt" else verdict
-        add(where, "verdict", value, want, None)
-    # robustness
+                diffs.add("method2.json", f"{q['quantity']}.{k}", a, v, None)
+
+
+def _robustness(run: ArchivedRun, now: Any, diffs: _Differences) -> None:
+    """Every robustness line: shares and intervals to 1e-9, counts exact."""
+    from railval.evidence.bag import robustness_dict
+
     lines_now = [robustness_dict(r) for r in now.robustness]
     if len(lines_now) != len(run.robustness):
-        add("robustness.json", "lines", len(run.robustness), len(lines_now), None)
+        diffs.add("robustness.json", "lines", len(run.robustness), len(lines_now), None)
     for i, (a, b) in enumerate(zip(run.robustness, lines_now, strict=False)):
         for k, v in b.items():
+            what = f"line {i + 1}: {k}"
             if isinstance(v, float):
-                add("robustness.json", f"line {i + 1}: {k}", float(a.get(k, math.nan)), v, 1.0)
+                diffs.add("robustness.json", what, float(a.get(k, math.nan)), v, 1.0)
             elif isinstance(v, list):
                 for j, (x, y) in enumerate(zip(a.get(k, []), v, strict=False)):
-                    add("robustness.json", f"line {i + 1}: {k}[{j}]", float(x), float(y), 1.0)
+                    diffs.add("robustness.json", f"{what}[{j}]", float(x), float(y), 1.0)
             else:
-                add("robustness.json", f"line {i + 1}: {k}", _jsonish(a.get(k)), _jsonish(v), None)
-    # simulated signals
+                diffs.add("robustness.json", what, _jsonish(a.get(k)), _jsonish(v), None)
+
+
+def _simulated(simulated: dict[str, pd.DataFrame], now: Any, diffs: _Differences) -> None:
+    """Every simulated signal, to 1e-9 of the output's largest magnitude in the section
+    (the largest difference of each output named)."""
     for sid, frame in sorted(now.simulated.items()):
         old = simulated.get(sid)
         if old is None:
-            add(f"simulated/{sid}.parquet", "file", None, "written now", None)
+            diffs.add(f"simulated/{sid}.parquet", "file", None, "written now", None)
             continue
         if len(old) != len(frame) or list(old.columns) != list(frame.columns):
-            add(f"simulated/{sid}.parquet", "shape", list(old.shape), list(frame.shape), None)
+            diffs.add(f"simulated/{sid}.parquet", "shape", list(old.shape), list(frame.shape), None)
             continue
         for column in frame.columns:
             a, b = old[column].to_numpy(dtype=float), frame[column].to_numpy(dtype=float)
@@ -235,7 +265,7 @@ def compare(
                 delta = np.abs(b - a)
             k = int(np.nanargmax(delta)) if np.any(np.isfinite(delta)) else 0
             scale = float(np.nanmax(np.abs(a))) if np.any(np.isfinite(a)) else 1.0
-            add(
+            diffs.add(
                 f"simulated/{sid}.parquet",
                 f"{column} at t = {float(old.index[k]):g} s (section {sid})",
                 float(a[k]),
@@ -243,15 +273,7 @@ def compare(
                 max(scale, 1e-300),
             )
     for sid in sorted(set(simulated) - set(now.simulated)):
-        add(f"simulated/{sid}.parquet", "file", "archived", None, None)
-    verdict_old = str(run.record.get("verdict", ""))
-    if exact[0]:
-        outcome = "identical"
-    elif all(d["of_tolerance"] <= 1.0 for d in diffs):
-        outcome = "within tolerance"
-    else:
-        outcome = "different"
-    return Reproduction(outcome, verdict_old, verdict, diffs)
+        diffs.add(f"simulated/{sid}.parquet", "file", "archived", None, None)
 
 
 def _jsonish(x: Any) -> Any:
