@@ -375,23 +375,7 @@ class Fmu:
         SimulationError
             A failing FMI call, a solver failure, a truncated run or non-finite outputs.
         """
-        experiment = self.description.default_experiment
-        if stop_time is None:
-            stop_time = experiment.get("stopTime", start_time + 1.0)
-        if output_interval is None:
-            output_interval = experiment.get("stepSize", (stop_time - start_time) / 500)
-        if not stop_time > start_time:
-            raise FmuError(f"stop time {stop_time} s is not after start time {start_time} s")
-        if not output_interval > 0:
-            raise FmuError(f"output interval {output_interval} s is not positive")
-        steps = (stop_time - start_time) / output_interval
-        if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
-            # a uniform grid is what EN 14363 processing needs; FMPy also drops a shorter
-            # last interval silently
-            raise FmuError(
-                f"the run ({start_time:g} .. {stop_time:g} s) is not a whole number of output "
-                f"intervals of {output_interval:g} s"
-            )
+        stop_time, output_interval = self._grid(start_time, stop_time, output_interval)
         requested = (
             tuple(outputs) if outputs is not None else tuple(self.description.names("output"))
         )
@@ -442,17 +426,7 @@ class Fmu:
                 f"the FMU ended the run at t = {terminated_at:.6g} s, before the stop time "
                 f"{spec.stop_time:.6g} s; samples up to then are returned"
             )
-        columns: dict[str, np.ndarray] = {}
-        units: dict[str, str] = {}
-        for name in output_names:
-            values = np.asarray(raw.values[name], dtype=float)
-            unit = self.variables[name].unit or ""
-            if values.ndim == 1:
-                columns[name], units[name] = values, unit
-                continue
-            flat = values.reshape(values.shape[0], -1)  # arrays: one column per element
-            for k in range(flat.shape[1]):
-                columns[f"{name}[{k + 1}]"], units[f"{name}[{k + 1}]"] = flat[:, k], unit
+        columns, units = self._columns(raw, output_names)
         signals = pd.DataFrame(columns, index=pd.Index(raw.time, name="time"))
         return SimulationResult(
             signals=signals,
@@ -464,6 +438,48 @@ class Fmu:
             log=raw.log,
             solver=self._engine.solver_settings(spec),
         )
+
+    def _grid(
+        self, start_time: float, stop_time: float | None, output_interval: float | None
+    ) -> tuple[float, float]:
+        """The run's stop time and output interval (defaults: the FMU's default
+        experiment), checked: a whole number of intervals after the start."""
+        experiment = self.description.default_experiment
+        if stop_time is None:
+            stop_time = experiment.get("stopTime", start_time + 1.0)
+        if output_interval is None:
+            output_interval = experiment.get("stepSize", (stop_time - start_time) / 500)
+        if not stop_time > start_time:
+            raise FmuError(f"stop time {stop_time} s is not after start time {start_time} s")
+        if not output_interval > 0:
+            raise FmuError(f"output interval {output_interval} s is not positive")
+        steps = (stop_time - start_time) / output_interval
+        if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+            # a uniform grid is what EN 14363 processing needs; FMPy also drops a shorter
+            # last interval silently
+            raise FmuError(
+                f"the run ({start_time:g} .. {stop_time:g} s) is not a whole number of output "
+                f"intervals of {output_interval:g} s"
+            )
+        return stop_time, output_interval
+
+    def _columns(
+        self, raw: RawResult, output_names: Sequence[str]
+    ) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+        """The recorded outputs as columns with their declared units; an array variable
+        one column per element, ``name[1]``, ``name[2]``, ..."""
+        columns: dict[str, np.ndarray] = {}
+        units: dict[str, str] = {}
+        for name in output_names:
+            values = np.asarray(raw.values[name], dtype=float)
+            unit = self.variables[name].unit or ""
+            if values.ndim == 1:
+                columns[name], units[name] = values, unit
+                continue
+            flat = values.reshape(values.shape[0], -1)  # arrays: one column per element
+            for k in range(flat.shape[1]):
+                columns[f"{name}[{k + 1}]"], units[f"{name}[{k + 1}]"] = flat[:, k], unit
+        return columns, units
 
     def _discrete_input_warnings(self, spec: RunSpec) -> list[str]:
         """Where the semantics of discrete inputs (each new sample value from its own
