@@ -255,6 +255,7 @@ REFUSALS = [
         "--zip needs lists of one length (mu_tread: 2, mu_flange: 1)",
     ),
     ([], "give at least one --set NAME=V1,V2,..."),
+    (["--set", "mu_tread=0.3", "--grid", "--zip"], "give --grid or --zip, not both"),
     (["--find-boundary", "mu_tread=0.4..0.2"], "LO and HI must be finite with LO < HI"),
     (["--find-boundary", "mu_tread=0..inf"], "LO and HI must be finite with LO < HI"),
     (["--find-boundary", "mu_tread=0.1..0.4", "--tolerance", "0"], "a positive, finite width"),

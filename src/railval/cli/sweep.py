@@ -39,6 +39,11 @@ def sweep(
         "more parameters; with --find-boundary, one value each: the others' setting).",
         show_default=False,
     ),
+    grid: bool = typer.Option(
+        False,
+        "--grid",
+        help="Every combination of the --set lists (the default).",
+    ),
     zipped: bool = typer.Option(
         False,
         "--zip",
@@ -111,6 +116,10 @@ def sweep(
         from railval.record import RunSettings
 
         address = cluster_address(scheduler, scheduler_file, dask_local)
+        if grid and zipped:
+            from railval.errors import InputError
+
+            raise InputError("give --grid or --zip, not both")
         plan = _plan(folder, set_, find, zipped, tolerance)
         settings = RunSettings(
             workers=workers,
