@@ -117,6 +117,10 @@ def test_the_sweep_bag_verifies_reproduces_and_holds_its_table(
             assert point[1:] == (q["normalised_mean"], q["normalised_std"])
     report = (bag / "data" / "report.html").read_text()
     assert report.count("<svg") == len(series) and "SYNTHETIC" in report
+    # what takes a run names a sweep's bag as such
+    refused = runner.invoke(app, ["diagnose", str(bag)])
+    assert refused.exit_code == 2, refused.output
+    assert "a sweep's bag, not a run's" in refused.output
 
 
 def _rehash(bag: Path) -> None:
@@ -127,8 +131,8 @@ def _rehash(bag: Path) -> None:
 
 @pytest.mark.slow
 def test_an_edited_sweep_bag_is_named_even_re_hashed(
-    swept: tuple,
-    tmp_path: Path,  # type: ignore[type-arg]
+    swept: tuple,  # type: ignore[type-arg]
+    tmp_path: Path,
 ) -> None:
     """Edits made after the sweep, each on a fresh copy, with every manifest re-hashed
     (so checksums alone would pass): each is named and the bag is not intact."""
@@ -149,22 +153,28 @@ def test_an_edited_sweep_bag_is_named_even_re_hashed(
         assert "NOT intact" in result.output
         return result.output
 
-    def table_value(bag: Path) -> None:
-        path = bag / "data" / "sweep.json"
-        table = json.loads(path.read_text())
-        table["variants"][0]["quantities"][2]["normalised_mean"] = 0.5
-        path.write_text(json.dumps(table))
+    def table(change):  # type: ignore[no-untyped-def]
+        """An edit of sweep.json: ``change(table)`` on its parsed JSON."""
 
-    out = edited("table", table_value)
+        def edit(bag: Path) -> None:
+            path = bag / "data" / "sweep.json"
+            parsed = json.loads(path.read_text())
+            change(parsed)
+            path.write_text(json.dumps(parsed))
+
+        return edit
+
+    def mean(t: dict) -> None:  # type: ignore[type-arg]
+        t["variants"][0]["quantities"][2]["normalised_mean"] = 0.5
+
+    out = edited("table", table(mean))
     assert "variant variants/01: y_q_max.normalised_mean is 0.5" in out
 
-    def verdict(bag: Path) -> None:
-        path = bag / "data" / "sweep.json"
-        table = json.loads(path.read_text())
-        table["variants"][1]["verdict"] = "not validated"
-        path.write_text(json.dumps(table))
+    def verdict(t: dict) -> None:  # type: ignore[type-arg]
+        t["variants"][1]["verdict"] = "not validated"
 
-    assert "verdict 'not validated', its run says 'validated'" in edited("verdict", verdict)
+    out = edited("verdict", table(verdict))
+    assert "verdict 'not validated', its run says 'validated'" in out
 
     def variant_method2(bag: Path) -> Path:
         inner = bag / "data" / "variants" / "02"
@@ -195,21 +205,16 @@ def test_an_edited_sweep_bag_is_named_even_re_hashed(
 
     assert "data/variants/01: the variant's run bag is missing" in edited("removed", removed)
 
-    def outside(bag: Path) -> None:
-        path = bag / "data" / "sweep.json"
-        table = json.loads(path.read_text())
-        table["variants"][0]["bag"] = "../../.."
-        path.write_text(json.dumps(table))
+    def outside(t: dict) -> None:  # type: ignore[type-arg]
+        t["variants"][0]["bag"] = "../../.."
 
-    assert "variant 1 names no folder variants/NN ('../../..')" in edited("outside", outside)
+    out = edited("outside", table(outside))
+    assert "variant 1 names no folder variants/NN ('../../..')" in out
 
-    def not_a_table(bag: Path) -> None:
-        path = bag / "data" / "sweep.json"
-        table = json.loads(path.read_text())
-        table["variants"] = ["x", 1]
-        path.write_text(json.dumps(table))
+    def not_a_table(t: dict) -> None:  # type: ignore[type-arg]
+        t["variants"] = ["x", 1]
 
-    assert "variant 1 names no folder variants/NN (None)" in edited("shape", not_a_table)
+    assert "variant 1 names no folder variants/NN (None)" in edited("shape", table(not_a_table))
 
 
 @pytest.mark.slow

@@ -120,37 +120,9 @@ def build_pool(table: pd.DataFrame, profile: Profile) -> Pool:
         Missing columns, rows without a zone or with a zone the profile does not
         define, a section in two zones, unknown quantities.
     """
-    from railval.method2.plausibility import implausible
     from railval.method2.score import limit_scale
 
-    missing = [c for c in COLUMNS if c not in table.columns]
-    if missing:
-        raise InputError(f"characteristic-value table lacks column(s) {', '.join(missing)}")
-    rows = table.loc[:, list(COLUMNS)].copy()
-    rows["zone"] = pd.to_numeric(rows["zone"], errors="coerce")
-    rows["simulated"] = pd.to_numeric(rows["simulated"], errors="coerce").astype(float)
-    rows["measured"] = pd.to_numeric(rows["measured"], errors="coerce").astype(float)
-    with np.errstate(all="ignore"):
-        rows["difference"] = rows["simulated"] - rows["measured"]
-    problems = []
-    if rows["zone"].isna().any():
-        problems.append("rows without a numeric zone")
-    else:
-        undefined = sorted(set(rows["zone"]) - set(profile.zones))
-        problems += [
-            f"zone {z:g} is not a zone of profile {profile.id} (sections "
-            f"{', '.join(sorted(set(rows.loc[rows['zone'] == z, 'section'].astype(str))))})"
-            for z in undefined
-        ]
-    unknown = sorted(set(rows["quantity"]) - set(profile.quantities))
-    problems += [f"quantity '{q}' is not in profile {profile.id}" for q in unknown]
-    zones_of = rows.groupby("section")["zone"].nunique()
-    problems += [f"section {s} appears in more than one zone" for s in zones_of[zones_of > 1].index]
-    if problems:
-        raise InputError(
-            "the characteristic values cannot be used for the study", problems=problems
-        )
-    rows["zone"] = rows["zone"].astype(int)
+    rows = _checked_rows(table, profile)
     quantities = tuple(q for q in profile.quantities if q in set(rows["quantity"]))
     # each quantity only in its profile zones, as Method 2 scores it
     keep = np.array(
@@ -161,23 +133,8 @@ def build_pool(table: pd.DataFrame, profile: Profile) -> Pool:
         dtype=bool,
     )
     rows = rows[keep]
-    # values with which their quantity fails in every combination: not finite,
-    # implausible, or a difference beyond 2 (L_mean + sqrt(N) L_std)
-    outlier = np.zeros(len(rows), dtype=bool)
-    difference = rows["difference"].to_numpy(dtype=float, copy=True)
     scale = np.array([limit_scale(profile.quantities[q].limit_std.value) for q in quantities])
-    for i, q in enumerate(quantities):
-        at = (rows["quantity"] == q).to_numpy()
-        spec = profile.quantities[q]
-        with np.errstate(all="ignore"):
-            difference[at] /= scale[i]
-            bound = 2.0 * (spec.limit_mean.value + math.sqrt(at.sum()) * spec.limit_std.value)
-            far = ~(np.abs(difference[at]) <= bound / scale[i])
-        outlier[at] = (
-            far
-            | implausible(spec, rows.loc[at, "simulated"].to_numpy())
-            | implausible(spec, rows.loc[at, "measured"].to_numpy())
-        )
+    outlier, difference = _outliers(rows, quantities, profile, scale)
     zones = tuple(sorted(set(rows["zone"])))
     sections = tuple(
         tuple(sorted(set(rows.loc[rows["zone"] == z, "section"].astype(str)))) for z in zones
@@ -220,6 +177,65 @@ def build_pool(table: pd.DataFrame, profile: Profile) -> Pool:
         outliers=tuple(sorted(set(rows.loc[outlier, "section"].astype(str)))),
         scale=scale,
     )
+
+
+def _checked_rows(table: pd.DataFrame, profile: Profile) -> pd.DataFrame:
+    """The table's rows with numeric zones and values and their differences; every
+    problem (columns, zones, quantities, a section in two zones) refused at once."""
+    missing = [c for c in COLUMNS if c not in table.columns]
+    if missing:
+        raise InputError(f"characteristic-value table lacks column(s) {', '.join(missing)}")
+    rows = table.loc[:, list(COLUMNS)].copy()
+    rows["zone"] = pd.to_numeric(rows["zone"], errors="coerce")
+    rows["simulated"] = pd.to_numeric(rows["simulated"], errors="coerce").astype(float)
+    rows["measured"] = pd.to_numeric(rows["measured"], errors="coerce").astype(float)
+    with np.errstate(all="ignore"):
+        rows["difference"] = rows["simulated"] - rows["measured"]
+    problems = []
+    if rows["zone"].isna().any():
+        problems.append("rows without a numeric zone")
+    else:
+        undefined = sorted(set(rows["zone"]) - set(profile.zones))
+        problems += [
+            f"zone {z:g} is not a zone of profile {profile.id} (sections "
+            f"{', '.join(sorted(set(rows.loc[rows['zone'] == z, 'section'].astype(str))))})"
+            for z in undefined
+        ]
+    unknown = sorted(set(rows["quantity"]) - set(profile.quantities))
+    problems += [f"quantity '{q}' is not in profile {profile.id}" for q in unknown]
+    zones_of = rows.groupby("section")["zone"].nunique()
+    problems += [f"section {s} appears in more than one zone" for s in zones_of[zones_of > 1].index]
+    if problems:
+        raise InputError(
+            "the characteristic values cannot be used for the study", problems=problems
+        )
+    rows["zone"] = rows["zone"].astype(int)
+    return rows
+
+
+def _outliers(
+    rows: pd.DataFrame, quantities: tuple[str, ...], profile: Profile, scale: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Which values make their quantity fail in every combination (not finite,
+    implausible, or a difference beyond 2 (L_mean + sqrt(N) L_std)), and the differences
+    divided by their quantity's limit scale."""
+    from railval.method2.plausibility import implausible
+
+    outlier = np.zeros(len(rows), dtype=bool)
+    difference = rows["difference"].to_numpy(dtype=float, copy=True)
+    for i, q in enumerate(quantities):
+        at = (rows["quantity"] == q).to_numpy()
+        spec = profile.quantities[q]
+        with np.errstate(all="ignore"):
+            difference[at] /= scale[i]
+            bound = 2.0 * (spec.limit_mean.value + math.sqrt(at.sum()) * spec.limit_std.value)
+            far = ~(np.abs(difference[at]) <= bound / scale[i])
+        outlier[at] = (
+            far
+            | implausible(spec, rows.loc[at, "simulated"].to_numpy())
+            | implausible(spec, rows.loc[at, "measured"].to_numpy())
+        )
+    return outlier, difference
 
 
 # -- compiled kernels ---------------------------------------------------------------------

@@ -148,7 +148,11 @@ def reproduce(
     count = sum(len(r.differences) for _, r in results)
     console.print(
         f"[bold {color[outcome]}]reproduced: {outcome}[/]"
-        + (f" ({len(results)} variants of the sweep)" if sweep else "")
+        + (
+            f" ({len(results)} variant{'s' if len(results) != 1 else ''} of the sweep)"
+            if sweep
+            else ""
+        )
         + (
             " (every archived number equal bit for bit, same verdict)"
             if outcome == "identical"

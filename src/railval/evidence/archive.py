@@ -309,6 +309,12 @@ class ArchivedRun:
             name = "bag-info.txt"
             info = bag_info(files.read_text(name)) if files.exists(name) else {}
         except (KeyError, FileNotFoundError) as exc:
+            if files.exists(f"{data}sweep.json"):
+                raise InputError(
+                    f"a sweep's bag, not a run's: its report is {data}report.html; give one "
+                    f"of its variants ({data}variants/NN) for a run",
+                    path=files.path,
+                ) from exc
             raise InputError(f"not a railval run bag: {name} is missing", path=files.path) from exc
         except (ValueError, UnicodeDecodeError, OSError) as exc:
             raise InputError(f"{name}: cannot be read: {exc}", path=files.path) from exc
