@@ -146,7 +146,6 @@ def reproduce(
     outcome = max((r.outcome for _, r in results), key=order.index, default="identical")
     color = {"identical": "green", "within tolerance": "green", "different": "red"}
     count = sum(len(r.differences) for _, r in results)
-    plural = "" if len(results) == 1 else "s"
     console.print(
         f"[bold {color[outcome]}]reproduced: {outcome}[/]"
         + (
