@@ -31,39 +31,28 @@ from railval.track import INPUT_CHANNELS, LEVELS, design_geometry, synthesize
 
 TRACK_INPUTS = {c: f"track.{{ws}}.{c}" for c in INPUT_CHANNELS}  # the vehicles' input names
 
+
+def _vehicle_tables() -> tuple[
+    dict[str, tuple[str, str | None, float, str]], dict[str, tuple[str, ...]], dict[str, Any]
+]:
+    """The example vehicles' tables, as data (``railval/synth_vehicles.toml``): each
+    measured signal's FMU output (over another for a Y/Q), sign and unit; each quantity's
+    signals; each vehicle's wheelset positions [m]."""
+    from importlib import resources
+
+    tables = tomllib.loads(
+        resources.files("railval").joinpath("synth_vehicles.toml").read_text(encoding="utf-8")
+    )
+    signals = {
+        sid: (t["fmu_output"], t.get("fmu_divide_by"), float(t["sign"]), t["unit"])
+        for sid, t in tables["signals"].items()
+    }
+    quantities = {q: tuple(ids) for q, ids in tables["quantity_signals"].items()}
+    return signals, quantities, tables["wheelsets"]
+
+
 # signals of the example vehicles for left-hand curves (the outer wheel is the right one)
-SIGNALS = {
-    "SumY_ws1": ("SumY.ws1", None, 1.0, "N"),
-    "SumY_ws4": ("SumY.ws4", None, 1.0, "N"),
-    "YQ_ws1_outer": ("Y.ws1.right", "Q.ws1.right", -1.0, "1"),
-    "YQ_ws3_outer": ("Y.ws3.right", "Q.ws3.right", -1.0, "1"),
-    "Q_ws1_outer": ("Q.ws1.right", None, 1.0, "N"),
-    "Q_ws3_outer": ("Q.ws3.right", None, 1.0, "N"),
-    "carbody_ay_front": ("carbody.ay.bogie1", None, 1.0, "m/s2"),
-    "carbody_ay_rear": ("carbody.ay.bogie2", None, 1.0, "m/s2"),
-    "carbody_az_front": ("carbody.az.bogie1", None, 1.0, "m/s2"),
-    "carbody_az_rear": ("carbody.az.bogie2", None, 1.0, "m/s2"),
-    "bogie_ay_front": ("bogie1.ay.ws1", None, 1.0, "m/s2"),
-    "bogie_ay_rear": ("bogie2.ay.ws4", None, 1.0, "m/s2"),
-}
-QUANTITY_SIGNALS = {
-    "sum_y_max": ("SumY_ws1", "SumY_ws4"),
-    "sum_y_qst": ("SumY_ws1", "SumY_ws4"),
-    "y_q_max": ("YQ_ws1_outer", "YQ_ws3_outer"),
-    "y_q_qst": ("YQ_ws1_outer", "YQ_ws3_outer"),
-    "q_max": ("Q_ws1_outer", "Q_ws3_outer"),
-    "q_qst": ("Q_ws1_outer", "Q_ws3_outer"),
-    "carbody_lateral_max": ("carbody_ay_front", "carbody_ay_rear"),
-    "carbody_lateral_rms": ("carbody_ay_front", "carbody_ay_rear"),
-    "carbody_vertical_max": ("carbody_az_front", "carbody_az_rear"),
-    "carbody_vertical_rms": ("carbody_az_front", "carbody_az_rear"),
-    "bogie_lateral_max": ("bogie_ay_front", "bogie_ay_rear"),
-    "bogie_lateral_rms": ("bogie_ay_front", "bogie_ay_rear"),
-}
-WHEELSETS = {
-    "RailCoach": {"ws1": 0.0, "ws2": 2.56, "ws3": 19.0, "ws4": 21.56},
-    "FreightWagon": {"ws1": 0.0, "ws2": 1.8, "ws3": 12.0, "ws4": 13.8},
-}
+SIGNALS, QUANTITY_SIGNALS, WHEELSETS = _vehicle_tables()
 
 
 def _positive_counts(value: list[Any]) -> str | None:
