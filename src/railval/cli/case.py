@@ -12,14 +12,16 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from railval.cli.common import (
     CONTEXT,
-    SCHEDULER_FILE_HELP,
     ExitCode,
     cluster_address,
     compact_table,
     console,
+    dask_local_option,
     err_console,
     exit_on_error,
     quantity_label,
+    scheduler_file_option,
+    scheduler_option,
     stoppable,
 )
 
@@ -127,20 +129,10 @@ def run(
         "simulated second].",
         show_default=False,
     ),
-    scheduler: str | None = typer.Option(
-        None,
-        "--scheduler",
-        help="Run the sections on the Dask cluster at this address (tcp://HOST:PORT; "
-        "needs railval[dask]).",
-    ),
-    scheduler_file: Path | None = typer.Option(
-        None, "--scheduler-file", help=SCHEDULER_FILE_HELP, show_default=False
-    ),
-    dask_local: int | None = typer.Option(
-        None,
-        "--dask-local",
-        min=1,
-        help="Run the sections on a Dask LocalCluster of N workers started for the run.",
+    scheduler: str | None = scheduler_option("sections"),
+    scheduler_file: Path | None = scheduler_file_option(),
+    dask_local: int | None = dask_local_option(
+        "Run the sections on a Dask LocalCluster of N workers started for the run."
     ),
 ) -> None:
     """Simulate every section, process signals the EN 14363 way and score Method 2.

@@ -6,6 +6,7 @@ import contextlib
 from collections.abc import Callable, Iterator
 from enum import IntEnum
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich import box
@@ -173,6 +174,26 @@ SCHEDULER_FILE_HELP = (
     "--scheduler-file, dask-mpi, dask-jobqueue; waits up to 60 s for it to appear; "
     "needs railval[dask])."
 )
+
+
+def scheduler_option(what: str) -> Any:
+    """``--scheduler ADDRESS`` of a command that runs its ``what`` on a Dask cluster."""
+    return typer.Option(
+        None,
+        "--scheduler",
+        help=f"Run the {what} on the Dask cluster at this address (tcp://HOST:PORT; "
+        "needs railval[dask]).",
+    )
+
+
+def scheduler_file_option() -> Any:
+    """``--scheduler-file FILE``: the cluster whose scheduler wrote that file."""
+    return typer.Option(None, "--scheduler-file", help=SCHEDULER_FILE_HELP, show_default=False)
+
+
+def dask_local_option(help: str) -> Any:
+    """``--dask-local N``: a Dask LocalCluster of N workers (``help`` says for what)."""
+    return typer.Option(None, "--dask-local", min=1, help=help)
 
 
 def cluster_address(

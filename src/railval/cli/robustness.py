@@ -11,13 +11,15 @@ import typer
 from rich.markup import escape
 
 from railval.cli.common import (
-    SCHEDULER_FILE_HELP,
     ExitCode,
     cluster_address,
     compact_table,
     console,
+    dask_local_option,
     err_console,
     exit_on_error,
+    scheduler_file_option,
+    scheduler_option,
 )
 
 
@@ -97,20 +99,10 @@ def robustness(
         None, "--plot", help="Draw box plots of the normalised values (PNG or SVG file)."
     ),
     json_out: Path | None = typer.Option(None, "--json", help="Write the results as JSON."),
-    scheduler: str | None = typer.Option(
-        None,
-        "--scheduler",
-        help="Run the settings on the Dask cluster at this address (tcp://HOST:PORT; "
-        "needs railval[dask]).",
-    ),
-    scheduler_file: Path | None = typer.Option(
-        None, "--scheduler-file", help=SCHEDULER_FILE_HELP, show_default=False
-    ),
-    dask_local: int | None = typer.Option(
-        None,
-        "--dask-local",
-        min=1,
-        help="Run the settings on a Dask LocalCluster of N workers started here.",
+    scheduler: str | None = scheduler_option("settings"),
+    scheduler_file: Path | None = scheduler_file_option(),
+    dask_local: int | None = dask_local_option(
+        "Run the settings on a Dask LocalCluster of N workers started here."
     ),
 ) -> None:
     """How often does the Method 2 verdict hold over combinations of the sections?

@@ -13,13 +13,15 @@ import typer
 from rich.markup import escape
 
 from railval.cli.common import (
-    SCHEDULER_FILE_HELP,
     ExitCode,
     cluster_address,
     compact_table,
     console,
+    dask_local_option,
     err_console,
     exit_on_error,
+    scheduler_file_option,
+    scheduler_option,
     stoppable,
 )
 
@@ -70,21 +72,11 @@ def sweep(
         help="Worker processes (0: one per core) [default: 0].",
         show_default=False,
     ),
-    scheduler: str | None = typer.Option(
-        None,
-        "--scheduler",
-        help="Run the sections on the Dask cluster at this address (tcp://HOST:PORT; "
-        "needs railval[dask]).",
-    ),
-    scheduler_file: Path | None = typer.Option(
-        None, "--scheduler-file", help=SCHEDULER_FILE_HELP, show_default=False
-    ),
-    dask_local: int | None = typer.Option(
-        None,
-        "--dask-local",
-        min=1,
-        help="Run the sections on a Dask LocalCluster of N workers started for the sweep "
-        "(a bisection: for each step).",
+    scheduler: str | None = scheduler_option("sections"),
+    scheduler_file: Path | None = scheduler_file_option(),
+    dask_local: int | None = dask_local_option(
+        "Run the sections on a Dask LocalCluster of N workers started for the sweep "
+        "(a bisection: for each step)."
     ),
     no_save: bool = typer.Option(False, "--no-save", help="Do not archive the sweep."),
     as_json: bool = typer.Option(False, "--json", help="The sweep as JSON on stdout."),
