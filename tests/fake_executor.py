@@ -4,7 +4,7 @@ It serves every section of every job from a run bag's archived simulated signals
 Parquet files railval wrote for that run: float64, bit for bit what the FMU gave), in
 an order of its own (the jobs interleaved, the sections of each backwards), with a
 factor per job applied to every output (to tell the jobs' results apart, as variants'
-are) and chosen sections failed.
+are), chosen sections failed and chosen ones never yielded (a faulty executor).
 """
 
 from __future__ import annotations
@@ -50,10 +50,12 @@ class FakeExecutor:
         runs: Mapping[str, SectionRun],
         factors: Sequence[float] = (),
         failing: Mapping[tuple[int, str], str] | None = None,
+        dropped: frozenset[tuple[int, str]] = frozenset(),
     ) -> None:
         self.runs = runs
         self.factors = factors
         self.failing = dict(failing or {})
+        self.dropped = dropped  # (job, section) never yielded: a faulty executor
         self.calls: list[list[Job]] = []
 
     def scaled(self, job: int, section: str) -> SectionRun:
@@ -82,6 +84,8 @@ class FakeExecutor:
                 if not queue:
                     continue
                 sid = queue.pop(0)
+                if (j, sid) in self.dropped:
+                    continue
                 if (j, sid) in self.failing:
                     reason = f"section {sid}: {self.failing[(j, sid)]}"
                     yield j, SectionOutcome(sid, failure="simulation", reason=reason)

@@ -82,6 +82,20 @@ def test_a_failed_section_costs_its_job_only(checked: tuple) -> None:  # type: i
     assert first.method2.verdict == alone.method2.verdict != "incomplete"
 
 
+def test_a_section_the_executor_never_delivers_is_failed_and_named(checked: tuple) -> None:  # type: ignore[type-arg]
+    """An executor that ends without one section of the second job (a fault of the
+    executor): both results come back, the second incomplete naming that section, never
+    scored as if the section did not exist; the first equals its own run."""
+    case, fmu, check, runs = checked
+    lost = case.sections[2].id
+    fake = FakeExecutor(runs, dropped=frozenset({(1, lost)}))
+    first, second = run_cases([case, case], fmu, executor=fake, checks=[check, check])
+    assert second.failed_sections == {lost: "the executor ended without its outcome"}
+    assert second.method2.verdict == "incomplete"
+    alone = run_case(case, fmu, executor=FakeExecutor(runs), check=check)
+    pd.testing.assert_frame_equal(first.characteristic, alone.characteristic, check_exact=True)
+
+
 def test_a_job_none_of_whose_sections_ran_stops_the_runs(checked: tuple) -> None:  # type: ignore[type-arg]
     """Every section of one job failed: the error a plain run gives (SimulationError
     naming them), not a result."""

@@ -243,18 +243,26 @@ def run_cases(
         results[i] = on_result(i, result) if on_result is not None else result
         runs[i] = _CaseRun(cases[i], settings)  # its signals no longer held here
 
-    for i, case in enumerate(cases):
-        if not case.sections:
-            finish(i)
     jobs = [Job(case, case.sections) for case in cases]
     # closing: an interruption here stops the executor's workers at once
     with contextlib.closing(executor.run(fmu_path, jobs)) as stream:
         for i, outcome in stream:
+            if results[i] is not None:
+                continue  # a second outcome of a finished case's section: not counted
             runs[i].take(outcome)
             if progress:
                 progress(i, outcome.section)
             if len(runs[i].outcomes) == len(cases[i].sections):
                 finish(i)
+    for i, case in enumerate(cases):
+        if results[i] is None:
+            # the executor ended without some of the case's sections: each failed, named,
+            # never left out without a word
+            for s in case.sections:
+                if s.id not in runs[i].outcomes:
+                    reason = f"section {s.id}: the executor ended without its outcome"
+                    runs[i].take(SectionOutcome(s.id, failure="worker", reason=reason))
+            finish(i)
     return [r for r in results if r is not None]
 
 
