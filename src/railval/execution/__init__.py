@@ -153,11 +153,6 @@ class Job:
     sections: Sequence[Section]
 
 
-def one_job(case: Case) -> list[Job]:
-    """A run's job: every section of ``case``."""
-    return [Job(case, case.sections)]
-
-
 def shared_options(jobs: Sequence[Job]) -> dict[str, Any]:
     """The FMU options (:meth:`railval.case.Case.fmu_options`) of every job: one FMU
     opened per worker serves them all, so they must agree (variants differ in start
@@ -205,6 +200,15 @@ def failed(section: str, exc: BaseException) -> SectionOutcome:
         failure = "unexpected"
     text = str(exc) if failure != "unexpected" else f"{type(exc).__name__}: {exc}"
     return SectionOutcome(section, failure=failure, reason=text, error=exc)
+
+
+def every_section_failed(
+    jobs: Sequence[Job], exc: BaseException
+) -> Generator[tuple[int, SectionOutcome], None, None]:
+    """Every section of every job failed with ``exc`` (an FMU that cannot be opened)."""
+    for j, job in enumerate(jobs):
+        for section in job.sections:
+            yield j, failed(section.id, exc)
 
 
 START_METHOD_VARIABLE = "RAILVAL_START_METHOD"
@@ -261,9 +265,9 @@ __all__ = [
     "Progress",
     "SectionLog",
     "SectionOutcome",
+    "every_section_failed",
     "failed",
     "make_executor",
-    "one_job",
     "section_log",
     "shared_options",
     "start_method",

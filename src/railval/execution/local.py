@@ -36,7 +36,13 @@ from typing import Any
 import pebble
 
 from railval.errors import RailvalError
-from railval.execution import Job, SectionOutcome, failed, shared_options, start_method
+from railval.execution import (
+    Job,
+    SectionOutcome,
+    every_section_failed,
+    shared_options,
+    start_method,
+)
 from railval.execution.worker import (
     Task,
     collect,
@@ -78,9 +84,7 @@ class LocalExecutor:
         try:
             package = FmuPackage(fmu_path, validate=options["validate"])
         except RailvalError as exc:
-            for j, job in enumerate(jobs):
-                for section in job.sections:
-                    yield j, failed(section.id, exc)
+            yield from every_section_failed(jobs, exc)
             return
         # the engine's compiled code once here, inherited by the forked workers (spawned
         # ones load it from numba's cache while they start): never inside a section's timeout

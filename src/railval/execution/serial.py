@@ -6,7 +6,7 @@ from collections.abc import Generator, Sequence
 from pathlib import Path
 
 from railval.errors import RailvalError
-from railval.execution import Job, SectionOutcome, failed, shared_options
+from railval.execution import Job, SectionOutcome, every_section_failed, failed, shared_options
 from railval.simulation import simulate_section
 
 
@@ -31,9 +31,7 @@ class SerialExecutor:
         try:
             fmu = Fmu(fmu_path, **shared_options(jobs))
         except RailvalError as exc:
-            for j, job in enumerate(jobs):
-                for section in job.sections:
-                    yield j, failed(section.id, exc)
+            yield from every_section_failed(jobs, exc)
             return
         with fmu:
             for j, job in enumerate(jobs):
