@@ -121,8 +121,7 @@ def sweep(
         )
         ran, boundary, bag = _run(plan, settings, tolerance, quiet=as_json)
     case = plan.case
-    variables = plan.description.variable_map()
-    unit = {n: (variables[n].unit or "") for v in ran for n in v.variant.values}
+    unit = _units(plan, ran)
     code = ExitCode.SIMULATION_ERROR if any(v.result.failed_sections for v in ran) else ExitCode.OK
     if as_json:
         from railval.io import json_safe
@@ -136,6 +135,12 @@ def sweep(
         if bag is not None:
             console.print(f"sweep archived: [bold]{escape(str(bag))}[/]", highlight=False)
     raise typer.Exit(code)
+
+
+def _units(plan: Any, ran: list[Any]) -> dict[str, str]:
+    """Each swept parameter's unit, as the FMU declares it (``""``: none)."""
+    variables = plan.description.variable_map()
+    return {n: (variables[n].unit or "") for v in ran for n in v.variant.values}
 
 
 def _str(path: Path | None) -> str | None:
@@ -166,10 +171,8 @@ def _run(plan: Any, settings: Any, tolerance: float | None, quiet: bool) -> tupl
             run(plan.chosen)
         if archive is None:
             return run.done, boundary, None
-        variables = plan.description.variable_map()
-        unit = {n: (variables[n].unit or "") for v in run.done for n in v.variant.values}
         folders = [f"variants/{v.bag.name}" for v in run.done]
-        archive.finish(sweep_table(case, run.done, unit, boundary, folders))
+        archive.finish(sweep_table(case, run.done, _units(plan, run.done), boundary, folders))
     return run.done, boundary, archive.target
 
 

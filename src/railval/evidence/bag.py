@@ -77,7 +77,7 @@ def write_bag(
 
     case = result.case
     ended = datetime.now(UTC)
-    stamp = ended.strftime("%Y%m%dT%H%M%S%fZ")
+    stamp = utc_stamp(ended)
     name = name or f"{stamp}-{uuid.uuid4().hex[:8]}"
     runs = parent or case.root / "runs"
     if runs.is_symlink():
@@ -118,6 +118,11 @@ def write_bag(
     if zip_copy:
         pack(target)
     return target
+
+
+def utc_stamp(when: datetime | None = None) -> str:
+    """``when`` (default now) as a run folder's name starts: UTC, to the microsecond."""
+    return (when or datetime.now(UTC)).strftime("%Y%m%dT%H%M%S%fZ")
 
 
 def _copy_inputs(result: RunResult, inputs: Path) -> None:

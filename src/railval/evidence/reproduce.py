@@ -147,7 +147,6 @@ class _Differences:
 
     def __init__(self) -> None:
         self.found: list[dict[str, Any]] = []
-        self.exact = True
 
     def add(self, file: str, what: str, a: Any, b: Any, scale: float | None) -> None:
         """Record a difference; ``scale``: the tolerance's unit (None: exact only)."""
@@ -156,7 +155,6 @@ class _Differences:
         )
         if same:
             return
-        self.exact = False
         try:
             delta = abs(float(b) - float(a))
         except (TypeError, ValueError):
@@ -185,7 +183,7 @@ def compare(
     _robustness(run, now, diffs)
     _simulated(simulated, now, diffs)
     verdict_old = str(run.record.get("verdict", ""))
-    if diffs.exact:
+    if not diffs.found:
         outcome = "identical"
     elif all(d["of_tolerance"] <= 1.0 for d in diffs.found):
         outcome = "within tolerance"

@@ -30,7 +30,6 @@ import re
 import sys
 import uuid
 from collections.abc import Iterator
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -38,6 +37,7 @@ import pandas as pd
 
 from railval import __version__
 from railval.errors import InputError
+from railval.evidence.bag import relative_command, utc_stamp, write_bag
 from railval.io import atomic_directory, json_safe
 
 if TYPE_CHECKING:
@@ -63,8 +63,6 @@ class SweepWriter:
     def save(self, number: int, result: RunResult) -> Path:
         """Archive variant ``number`` (1, 2, ...) as the run bag ``variants/NN``; returns
         where it will be once the sweep bag is complete."""
-        from railval.evidence.bag import write_bag
-
         name = folder_name(number)
         write_bag(result, command=self.command, parent=self.partial / "variants", name=name)
         return self.target / "data" / "variants" / name
@@ -73,9 +71,7 @@ class SweepWriter:
         """Write the sweep table and report, and make the whole a bag."""
         import bagit  # type: ignore[import-untyped]
 
-        from railval.evidence.bag import relative_command
-
-        stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S%fZ")
+        stamp = utc_stamp()
         payload = {
             "format": FORMAT,
             **table,
@@ -120,7 +116,7 @@ def sweep_bag(case: Case, command: list[str] | None = None) -> Iterator[SweepWri
     runs = case.root / "runs"
     if runs.is_symlink():
         raise InputError("a symbolic link; run folders are written only inside the case", path=runs)
-    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S%fZ")
+    stamp = utc_stamp()
     target = runs / f"{stamp}-sweep-{uuid.uuid4().hex[:8]}"
     made = not runs.exists()
     try:
