@@ -140,7 +140,7 @@ def simulate_section(
         {c: signals[c].to_numpy() for c in signals.columns},
         wall,
         tuple(f"FMU: {w}" for w in result.warnings),
-        f"{result.engine} ({fmu.engine_reason})",
+        fmu.engine_detail,
         {c: str(result.units.get(c, "")) for c in signals.columns},
         result.log,
         result.solver,

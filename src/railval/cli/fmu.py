@@ -79,6 +79,7 @@ def info(fmu: Path = typer.Argument(..., help="A .fmu file or unpacked FMU folde
         with FmuPackage(fmu) as package:
             d = package.description
             platforms = binary_platforms(package.root)
+            bridged = [i for i in d.interfaces if package.windows_dll(i) is not None]
         here = platform_folder(d.fmi_version)
     head = Table(title=escape(f"FMU {fmu}"), show_header=False, title_justify="left")
     head.add_column(style="bold")
@@ -102,6 +103,15 @@ def info(fmu: Path = typer.Argument(..., help="A .fmu file or unpacked FMU folde
         if platforms and here not in platforms
         else escape(", ".join(platforms)) or f"none (this platform: {here})",
     )
+    if bridged:
+        from railval.fmu.wine import ROUTE, missing_tools
+
+        lacking = missing_tools()
+        head.add_row(
+            "runs as",
+            escape(f"{ROUTE} ({', '.join(bridged)})")
+            + (escape(f"; this machine lacks {', '.join(lacking)}") if lacking else ""),
+        )
     head.add_row("sources included", "yes" if d.has_sources else "no")
     console.print(head)
     # one compact table per causality: the descriptions get the width of the terminal
@@ -272,6 +282,7 @@ def simulate(
             validate=not no_validate,
         ) as model:
             engine_used = f"{model.engine} ({model.engine_reason})" if engine == "auto" else ""
+            route = model.route if model.bridged else ""
             result = model.simulate(
                 table_in,
                 start_values=start_values,
@@ -303,6 +314,8 @@ def simulate(
         console.print(_summary_table(title, signals, result.units))
     if engine_used:
         console.print(f"engine: {escape(engine_used)}", highlight=False)
+    if route:
+        console.print(f"binary: {escape(route)}", highlight=False)
     for line in result.warnings:
         console.print(f"[yellow]warning:[/] {escape(line)}", highlight=False)
     if out is not None:

@@ -239,15 +239,20 @@ def load_library(package: FmuPackage, interface: Interface) -> Any:
         raise FmuError(
             f"FMI {md.fmiVersion} {interface} is not supported by this engine", path=package.path
         )
-    try:
-        fmu = _CLASSES[(major, interface)](
-            guid=md.guid,
-            modelIdentifier=part.modelIdentifier,
-            unzipDirectory=str(package.root),
-            instanceName=part.modelIdentifier,
-        )
-    except Exception as exc:  # FMPy raises a bare Exception when the library fails to load
-        raise FmuError(f"the binary does not load: {exc}", path=package.path) from exc
+    # FMPy finds the binary for this platform itself; the Wine bridge is named to it
+    bridged = package.windows_dll(interface) is not None
+    with package.library(interface) as library:
+        try:
+            fmu = _CLASSES[(major, interface)](
+                guid=md.guid,
+                modelIdentifier=part.modelIdentifier,
+                unzipDirectory=str(package.root),
+                instanceName=part.modelIdentifier,
+                libraryPath=str(library) if bridged else None,
+            )
+        except Exception as exc:  # FMPy raises a bare Exception when the library fails to load
+            raise FmuError(f"the binary does not load: {exc}", path=package.path) from exc
+    fmu.missing_functions += package.missing_exports(interface)
     absent = [n for n in needed_functions(package, interface) if n in fmu.missing_functions]
     if absent:
         fmu.freeLibrary()

@@ -35,6 +35,11 @@ from railval.fmu.package import (
 log = logging.getLogger(__name__)
 
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall")
+# the one other target: win64 DLLs with Debian's MinGW-w64 cross compiler (for testing
+# the Wine bridge with an FMU of railval's own that has Windows binaries only)
+WIN64_COMPILER = "x86_64-w64-mingw32-gcc"
+WIN64_CFLAGS = ("-std=c99", "-O2", "-shared", "-Wall", "-static-libgcc")
+TARGETS = ("host", "win64")
 
 
 @dataclass(frozen=True)
@@ -80,9 +85,22 @@ def _payload(folder: Path) -> list[Path]:
     return files
 
 
-def _digest(folder: Path, files: list[Path]) -> str:
+def _toolchain(target: str) -> tuple[str, tuple[str, ...]]:
+    """Compiler and flags for ``target``."""
+    return (compiler(), CFLAGS) if target == "host" else (WIN64_COMPILER, WIN64_CFLAGS)
+
+
+def _library(root: Path, fmi_version: str, identifier: str, target: str) -> Path:
+    if target == "host":
+        return binary_path(root, fmi_version, identifier)
+    folder = "x86_64-windows" if fmi_version.startswith("3") else "win64"
+    return root / "binaries" / folder / f"{identifier}.dll"
+
+
+def _digest(folder: Path, files: list[Path], target: str = "host") -> str:
     h = hashlib.sha256()
-    h.update(f"railval {__version__} {compiler()} {' '.join(CFLAGS)}\n".encode())
+    cc, flags = _toolchain(target)
+    h.update(f"railval {__version__} {cc} {' '.join(flags)}\n".encode())
     for path in files:
         h.update(path.relative_to(folder).as_posix().encode() + b"\0")
         h.update(path.read_bytes())
@@ -99,7 +117,11 @@ def stored_digest(fmu: Path) -> str | None:
 
 
 def build_fmu(
-    folder: str | Path, out: str | Path | None = None, *, force: bool = False
+    folder: str | Path,
+    out: str | Path | None = None,
+    *,
+    force: bool = False,
+    target: str = "host",
 ) -> BuildResult:
     """Compile an unpacked source-code FMU for this platform and zip it.
 
@@ -111,6 +133,9 @@ def build_fmu(
         Archive to write; default ``<folder>.fmu`` beside the folder.
     force
         Rebuild even when the archive is up to date.
+    target
+        ``"host"`` (this platform, the system C compiler) or ``"win64"`` (a Windows
+        DLL only, with the MinGW-w64 cross compiler ``x86_64-w64-mingw32-gcc``).
 
     Raises
     ------
@@ -118,7 +143,7 @@ def build_fmu(
         Missing files, an invalid model description, no compiler, or compiler errors.
     """
     folder = Path(folder).resolve()
-    target = Path(out) if out is not None else folder.with_suffix(".fmu")
+    archive_path = Path(out) if out is not None else folder.with_suffix(".fmu")
     if not folder.is_dir():
         raise FmuError("not a folder (give an unpacked source-code FMU)", path=folder)
     sources = folder / "sources"
@@ -129,14 +154,20 @@ def build_fmu(
     md = read_description(folder, validate=False)
     for problem in schema_problems(folder):
         log.warning("%s: modelDescription.xml: %s", folder, problem)
+    if target not in TARGETS:
+        raise FmuError(f"unknown build target '{target}' (use {' or '.join(TARGETS)})")
     files = _payload(folder)
-    digest = _digest(folder, files)
-    if not force and target.is_file() and stored_digest(target) == digest:
-        log.info("%s is up to date", target)
-        return BuildResult(target, False, (), digest)
+    digest = _digest(folder, files, target)
+    if not force and archive_path.is_file() and stored_digest(archive_path) == digest:
+        log.info("%s is up to date", archive_path)
+        return BuildResult(archive_path, False, (), digest)
 
-    if shutil.which(compiler()) is None:
-        raise FmuError(f"C compiler '{compiler()}' not found (set CC or install gcc)")
+    cc = _toolchain(target)[0]
+    if shutil.which(cc) is None:
+        raise FmuError(
+            f"C compiler '{cc}' not found "
+            + ("(set CC or install gcc)" if target == "host" else "(install gcc-mingw-w64-x86-64)")
+        )
     if sys.platform == "win32":
         raise FmuError("building FMUs is supported on Linux and macOS only")
 
@@ -147,26 +178,26 @@ def build_fmu(
     libraries = []
     try:
         for identifier in identifiers:
-            library = binary_path(tmp, md.fmiVersion, identifier)
+            library = _library(tmp, md.fmiVersion, identifier, target)
             library.parent.mkdir(parents=True, exist_ok=True)
-            _compile(folder, md, identifier, library)
+            _compile(folder, md, identifier, library, target)
             libraries.append(library.relative_to(tmp).as_posix())
-        target.parent.mkdir(parents=True, exist_ok=True)
-        partial = target.with_name(target.name + ".partial")
+        archive_path.parent.mkdir(parents=True, exist_ok=True)
+        partial = archive_path.with_name(archive_path.name + ".partial")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
             for path in files:
                 archive.write(path, path.relative_to(folder).as_posix())
             for rel in libraries:
                 archive.write(tmp / rel, rel)
             archive.comment = json.dumps({"railval_build": digest}).encode()
-        os.replace(partial, target)  # never leave a half-written archive under the name
+        os.replace(partial, archive_path)  # never a half-written archive under the name
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-        partial = target.with_name(target.name + ".partial")
+        partial = archive_path.with_name(archive_path.name + ".partial")
         if partial.exists():
             partial.unlink()
-    log.info("built %s", target)
-    return BuildResult(target, True, tuple(libraries), digest)
+    log.info("built %s", archive_path)
+    return BuildResult(archive_path, True, tuple(libraries), digest)
 
 
 INCLUDED_C = re.compile(r'^\s*#\s*include\s*"([^"]+\.c)"', re.M)
@@ -190,7 +221,9 @@ def compiled_alone(files: list[Path]) -> list[Path]:
     return kept or files
 
 
-def _compile(folder: Path, md: object, identifier: str, library: Path) -> None:
+def _compile(
+    folder: Path, md: object, identifier: str, library: Path, target: str = "host"
+) -> None:
     files, defines = declared_sources(folder, md, identifier)
     missing = [f.relative_to(folder).as_posix() for f in files if not f.is_file()]
     if missing:
@@ -198,9 +231,10 @@ def _compile(folder: Path, md: object, identifier: str, library: Path) -> None:
     if not files:
         raise FmuError("sources/ contains no C files", path=folder)
     files = compiled_alone(files)
+    cc, flags = _toolchain(target)
     command = [
-        compiler(),
-        *CFLAGS,
+        cc,
+        *flags,
         *defines,
         f"-I{folder / 'sources'}",
         f"-I{fmi_headers_dir()}",

@@ -214,7 +214,16 @@ def check_fmu(
             problems.extend(f"{interface}: {r}" for r in reasons)
             if reasons:
                 continue
-            passed.append(f"{interface}: binary present for this platform")
+            if package.windows_dll(interface) is None:
+                passed.append(f"{interface}: binary present for this platform")
+            else:
+                try:
+                    route = package.route(interface)
+                except FmuError as exc:
+                    problems.append(f"{interface}: {exc.message}")
+                    problems.extend(f"{interface}: {p}" for p in exc.problems)
+                    continue
+                passed.append(f"{interface}: no binary for this platform: its {route}")
             _check_interface(
                 package,
                 interface,

@@ -7,6 +7,7 @@ temporary folder on :meth:`close`.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import logging
 import re
@@ -14,14 +15,18 @@ import shutil
 import sys
 import tempfile
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import fmpy
 from fmpy.model_description import read_model_description
 
 from railval.errors import FmuError, InputError
 from railval.fmu.description import INTERFACES, FmuDescription, Interface, describe
+
+if TYPE_CHECKING:
+    from railval.fmu.wine import Bridge
 
 log = logging.getLogger(__name__)
 
@@ -140,6 +145,7 @@ class FmuPackage:
     def __init__(self, path: str | Path, *, validate: bool = True) -> None:
         self.path = Path(path)
         self._tempdir: Path | None = None
+        self._bridges: dict[str, Bridge] = {}
         self.warnings: list[str] = []
         try:
             self.root = self._unpack()
@@ -230,8 +236,72 @@ class FmuPackage:
         identifier = desc.model_identifiers[interface]
         library = binary_path(self.root, desc.fmi_version, identifier)
         if not library.is_file():
-            problems.append(self._no_binary(library, identifier))
+            if self.windows_dll(interface) is None:
+                problems.append(self._no_binary(library, identifier))
+            else:
+                from railval.fmu.wine import INSTALL, missing_tools
+
+                missing = missing_tools()
+                if missing:
+                    problems.append(
+                        f"{self._no_binary(library, identifier)}; railval runs its win64 "
+                        f"DLL under Wine, but this machine lacks {', '.join(missing)}: "
+                        f"{INSTALL}"
+                    )
         return problems
+
+    def windows_dll(self, interface: Interface) -> Path | None:
+        """The win64 DLL that railval's Wine bridge runs for ``interface`` when there is
+        no binary for this platform: FMI 2.0 on Linux x86-64 only (else ``None``)."""
+        desc = self.description
+        if not desc.fmi_version.startswith("2.") or fmpy.platform != "linux64":
+            return None
+        identifier = desc.model_identifiers[interface]
+        if binary_path(self.root, desc.fmi_version, identifier).is_file():
+            return None
+        dll = self.root / "binaries" / "win64" / f"{identifier}.dll"
+        return dll if dll.is_file() else None
+
+    @contextlib.contextmanager
+    def library(self, interface: Interface) -> Iterator[Path]:
+        """The shared library to load for ``interface`` while the block runs: the FMU's
+        binary for this platform, or railval's Wine bridge to its win64 DLL (set up on
+        first use; its files are removed when the block ends, the loaded library keeps
+        what it read)."""
+        desc = self.description
+        if self.windows_dll(interface) is None:
+            yield binary_path(self.root, desc.fmi_version, desc.model_identifiers[interface])
+            return
+        with self._bridge(interface).library() as library:
+            yield library
+
+    def _bridge(self, interface: Interface) -> Bridge:
+        identifier = self.description.model_identifiers[interface]
+        if identifier not in self._bridges:
+            from railval.fmu.wine import Bridge
+
+            dll = self.windows_dll(interface)
+            assert dll is not None
+            self._bridges[identifier] = Bridge(dll, identifier)
+        return self._bridges[identifier]
+
+    def route(self, interface: Interface) -> str:
+        """How the binary runs, in words: its platform folder, or the Wine bridge."""
+        desc = self.description
+        if self.windows_dll(interface) is None:
+            return f"{platform_folder(desc.fmi_version)} binary"
+        return self._bridge(interface).route
+
+    def missing_exports(self, interface: Interface) -> list[str]:
+        """FMI functions the Windows DLL behind the bridge does not export (the bridge's
+        library exports them all); empty for a binary loaded as it is."""
+        dll = self.windows_dll(interface)
+        if dll is None:
+            return []
+        from railval.fmu.wine import FMI2_FUNCTIONS
+
+        exports = self._bridge(interface).exports
+        return [name for name in FMI2_FUNCTIONS if name not in exports]
 
     def _no_binary(self, library: Path, identifier: str) -> str:
         """Why there is no library for this platform, the platforms the FMU has, and the

@@ -218,6 +218,10 @@ class Fmu:
                     "installed (and licensed) where it runs"
                 )
             self.variables: dict[str, Variable] = self.package.description.variable_map()
+            # True when the FMU's win64 DLL runs under Wine through railval's bridge (set
+            # up here); the route in words: "linux64 binary", or the bridge and Wine
+            self.bridged = self.package.windows_dll(self.interface) is not None
+            self.route = self.package.route(self.interface)
             name, self.engine_reason = choose_engine(self.package.description, engine)
             self._engine: Engine = ENGINES[name](self.package, self.interface, "fresh")
         except BaseException:
@@ -235,6 +239,13 @@ class Fmu:
     def engine(self) -> str:
         """Name of the engine in use."""
         return self._engine.name
+
+    @property
+    def engine_detail(self) -> str:
+        """The engine, why it was chosen, and the bridge where the binary runs through it
+        (what a run records as the engine used)."""
+        detail = f"{self.engine} ({self.engine_reason})"
+        return f"{detail}; {self.route}" if self.bridged else detail
 
     def instantiate(self) -> None:
         """Load the binary and create the instance now instead of on the first run."""

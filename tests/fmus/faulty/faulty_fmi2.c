@@ -190,6 +190,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
             fwrite(block, 1, sizeof block, stdout);
             fwrite(block, 1, sizeof block, stderr);
         }
+#ifndef _WIN32 /* a win64 build (the Wine bridge's test) has no fork: fault 9 is healthy */
         if (fault == 9 && !Fc->forked) {
             pid_t child = fork();
             if (child == 0) {
@@ -200,6 +201,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
             printf("child pid %ld\n", (long)child);
             fflush(stdout);
         }
+#endif
     }
     if (fault == 11) usleep(2000);
     if (fault == 10 && Fc->cb.logger)
