@@ -12,7 +12,7 @@
  *   fault 6  exit(3) inside fmi2DoStep
  *   fault 7  abort() (SIGABRT)
  *   fault 8  1 MB per step to stdout and to stderr (a model that floods the terminal)
- *   fault 9  starts a child process (once) that sleeps 10 minutes, writes its pid to
+ *   fault 9  starts a child process (once; not in a win64 build) that sleeps 10 minutes, writes its pid to
  *            stdout ("child pid N") and goes on healthy
  *   fault 10 healthy, but logs a warning through the FMI logger at every step
  *   fault 11 healthy, but slow: every step sleeps 2 ms (a section takes seconds of wall
