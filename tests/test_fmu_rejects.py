@@ -128,13 +128,16 @@ def _version(folder: Path) -> str:
 
 
 def test_a_windows_only_fmu_names_its_platforms_and_the_routes_there_are(
-    tmp_path: Path, msd_fmu: Path
+    tmp_path: Path, msd_fmu: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """No binary for this platform, win64 and darwin64 present, sources declared but
-    emptied (MapleSim's pattern): the message names the missing library, the platforms the
-    FMU has, that its sources cannot build it and which files are missing, and that a
-    Windows FMU runs on Windows; it does not suggest `railval fmu build`, which would fail.
-    With its C files kept, `railval fmu build` is the route it names."""
+    emptied (MapleSim's pattern), on a machine without Wine: the message names the
+    missing library, the platforms the FMU has, that its sources cannot build it and which
+    files are missing, and the Windows route: for FMI 2.0 the Wine bridge and what to
+    install for it, for FMI 3.0 that the bridge runs FMI 2.0 only; it does not suggest
+    `railval fmu build`, which would fail. With its C files kept, `railval fmu build` is
+    the route it names."""
+    monkeypatch.setenv("RAILVAL_WINE", str(tmp_path / "no-wine"))
     code, output = simulate_cli(_windows_only(msd_fmu, tmp_path / "a", keep_c_files=False))
     text = " ".join(output.split())
     assert code == 2
@@ -142,7 +145,12 @@ def test_a_windows_only_fmu_names_its_platforms_and_the_routes_there_are(
     assert f"it has binaries for {', '.join(sorted(['darwin64', windows]))} only" in text
     assert "its sources cannot build one: the declared source files are missing" in text
     assert "sources/model.c" in text
-    assert "a Windows FMU runs on Windows" in text
+    if windows == "win64":
+        assert "railval runs its win64 DLL under Wine, but this machine lacks Wine" in text
+        assert "apt install wine64 gcc-mingw-w64-x86-64" in text
+    else:
+        assert "a Windows FMU runs on Windows; here railval's Wine bridge runs only the " in text
+        assert "FMI 2.0 FMUs on Linux x86-64 (this one: FMI 3.0, x86_64-windows)" in text
     assert "railval fmu build" not in text
     info = runner.invoke(app, ["fmu", "info", str(tmp_path / "a" / "windows.fmu")])
     assert info.exit_code == 0

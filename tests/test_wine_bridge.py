@@ -10,6 +10,7 @@ tested everywhere.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import shutil
 import subprocess
@@ -52,7 +53,9 @@ def bridge_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     wine = find_wine()
     server = shutil.which("wineserver") or (wine and str(Path(wine).with_name("wineserver")))
     if prefix.is_dir() and server and Path(server).is_file():
-        subprocess.run([server, "-k"], env={**os.environ, "WINEPREFIX": str(prefix)}, check=False)
+        env = {**os.environ, "WINEPREFIX": str(prefix)}
+        for option in ("-k", "-w"):  # stop it, and wait until it has
+            subprocess.run([server, option], env=env, check=False, timeout=60)
 
 
 @pytest.fixture
@@ -269,3 +272,43 @@ def test_a_file_that_is_not_a_windows_dll_is_refused_by_name(tmp_path: Path, bri
     assert "MassSpringDamper.dll" in str(raised.value)
     result = runner.invoke(app, ["fmu", "simulate", str(fmu)])
     assert result.exit_code == 2 and "not a Windows DLL" in result.output
+
+
+@needs_wine
+def test_a_failing_set_call_is_named_by_the_call_it_travelled_with(
+    bridged: None, win64_fmus: dict[str, Path]
+) -> None:
+    """Set calls travel with the next call (one round trip per derivative evaluation);
+    one that fails (the faulty FMU refuses fmi2SetInteger) returns fmi2OK at once, and
+    the next call returns its error with a log message naming it; a set that succeeds is
+    applied before the call after it (the next fmi2GetReal sees it)."""
+    from railval.fmu import FmuPackage, binding
+
+    messages: list[str] = []
+
+    def logger(env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
+        messages.append(message.decode())
+
+    with FmuPackage(win64_fmus["faulty"]) as package:
+        fmu = binding.load_library(package, "CoSimulation")
+        binding.instantiate(fmu, "CoSimulation", logger)
+        try:
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            fmu.exitInitializationMode()
+            fmu.setReal([2], [0.002])  # curvature input, sent with the next call
+            fmu.doStep(0.0, 0.01)
+            assert fmu.getReal([4])[0] == pytest.approx(1000 * 0.002 + 10.0)  # y1
+            assert (
+                fmu.fmi2SetInteger(fmu.component, (ctypes.c_uint * 1)(0), 1, (ctypes.c_int * 1)(1))
+                == 0
+            )  # fmi2OK: deferred
+            with pytest.raises(Exception, match="fmi2DoStep failed with status 3"):
+                fmu.doStep(0.01, 0.01)
+            assert any(
+                "fmi2SetInteger (sent with the call after it) returned status 3" in m
+                for m in messages
+            ), messages
+        finally:
+            binding.free_instance(fmu)
+            fmu.freeLibrary()

@@ -236,18 +236,11 @@ class FmuPackage:
         identifier = desc.model_identifiers[interface]
         library = binary_path(self.root, desc.fmi_version, identifier)
         if not library.is_file():
-            if self.windows_dll(interface) is None:
-                problems.append(self._no_binary(library, identifier))
-            else:
-                from railval.fmu.wine import INSTALL, missing_tools
+            from railval.fmu.wine import missing_tools
 
-                missing = missing_tools()
-                if missing:
-                    problems.append(
-                        f"{self._no_binary(library, identifier)}; railval runs its win64 "
-                        f"DLL under Wine, but this machine lacks {', '.join(missing)}: "
-                        f"{INSTALL}"
-                    )
+            missing = missing_tools() if self.windows_dll(interface) is not None else None
+            if missing is None or missing:
+                problems.append(self._no_binary(library, identifier, missing))
         return problems
 
     def windows_dll(self, interface: Interface) -> Path | None:
@@ -303,9 +296,10 @@ class FmuPackage:
         exports = self._bridge(interface).exports
         return [name for name in FMI2_FUNCTIONS if name not in exports]
 
-    def _no_binary(self, library: Path, identifier: str) -> str:
+    def _no_binary(self, library: Path, identifier: str, bridge_lacks: list[str] | None) -> str:
         """Why there is no library for this platform, the platforms the FMU has, and the
-        routes that exist from here."""
+        routes that exist from here (``bridge_lacks``: what the Wine bridge lacks here, where
+        it would run the FMU's win64 DLL; ``None`` where it would not)."""
         desc = self.description
         where = f"binaries/{platform_folder(desc.fmi_version)}/{library.name}"
         present = binary_platforms(self.root)
@@ -324,11 +318,20 @@ class FmuPackage:
             message += f"; its sources cannot build one: {why}"
         else:
             message += " and no sources to build one"
-        if any(p.startswith("win") or p.endswith("-windows") for p in present):
+        windows = [p for p in present if p.startswith("win") or p.endswith("-windows")]
+        if bridge_lacks:
+            from railval.fmu.wine import INSTALL
+
             message += (
-                "; a Windows FMU runs on Windows: railval cannot run Windows binaries on "
-                "this platform yet; ask the supplier for a binary for this platform or a "
-                "source FMU"
+                f"; railval runs its win64 DLL under Wine, but this machine lacks "
+                f"{', '.join(bridge_lacks)}: {INSTALL}"
+            )
+        elif windows:
+            message += (
+                "; a Windows FMU runs on Windows; here railval's Wine bridge runs only the "
+                f"win64 DLLs of FMI 2.0 FMUs on Linux x86-64 (this one: FMI {desc.fmi_version}, "
+                f"{', '.join(windows)}); ask the supplier for a binary for this platform or "
+                "a source FMU"
             )
         else:
             message += "; ask the supplier for a binary for this platform or a source FMU"

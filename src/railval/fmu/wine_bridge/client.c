@@ -38,6 +38,9 @@ typedef struct {
     unsigned char *reply; /* the last result's payload */
     char **strings;       /* strings returned by the last fmi2GetString */
     size_t n_strings;
+    Buffer pending;       /* requests not sent yet (deferred set calls) */
+    uint32_t *ops;        /* their operations */
+    size_t n_ops, ops_capacity;
 } Bridge;
 
 static void say(const fmi2CallbackFunctions *cb, const char *name, fmi2Status status,
@@ -112,47 +115,119 @@ static void server_gone(Bridge *b) {
          why);
 }
 
-/* send one request and wait for its result; log messages on the way go to the logger */
+/* A set call (fmi2SetTime, fmi2SetContinuousStates, fmi2SetReal/Integer/Boolean) is not
+ * sent on its own: it returns fmi2OK at once and travels with the next other call, in the
+ * same write (Model Exchange sets time, inputs and states before every derivative
+ * evaluation: one round trip instead of four). The server runs the requests in order and
+ * replies to each; a deferred call that fails is named in a log message and its status
+ * is returned by the call it travelled with. Deferred requests stay under PENDING_MAX
+ * bytes, so that a write never waits for the server (a pipe holds 64 KiB). */
+#define PENDING_MAX 32768
+
+static const char *op_name(uint32_t op) {
+    switch (op) {
+    case OP_SET_TIME: return "fmi2SetTime";
+    case OP_SET_CONTINUOUS_STATES: return "fmi2SetContinuousStates";
+    case OP_SET_REAL: return "fmi2SetReal";
+    case OP_SET_INTEGER: return "fmi2SetInteger";
+    case OP_SET_BOOLEAN: return "fmi2SetBoolean";
+    default: return "an FMI function";
+    }
+}
+
+static void append(Bridge *b, uint32_t op, const Buffer *args) {
+    uint32_t header[2] = {op, (uint32_t)(args ? args->size : 0)};
+    buf_put(&b->pending, header, sizeof header);
+    if (header[1]) buf_put(&b->pending, args->data, header[1]);
+    if (b->n_ops == b->ops_capacity) {
+        size_t capacity = b->ops_capacity ? 2 * b->ops_capacity : 16;
+        uint32_t *grown = (uint32_t *)realloc(b->ops, capacity * sizeof *grown);
+        if (!grown) {
+            b->pending.failed = 1;
+            return;
+        }
+        b->ops = grown;
+        b->ops_capacity = capacity;
+    }
+    b->ops[b->n_ops++] = op;
+}
+
+/* write the pending requests, read their results (log messages on the way go to the
+ * logger); the worst status, the last result's payload in *result */
+static fmi2Status exchange(Bridge *b, Reader *result) {
+    size_t n = b->n_ops;
+    int failed = b->pending.failed;
+    int written = !failed && write_all(b->to, b->pending.data, b->pending.size);
+    b->pending.size = 0;
+    b->pending.failed = 0;
+    b->n_ops = 0;
+    if (failed) {
+        sayf(b, fmi2Fatal, "railval bridge: out of memory");
+        return fmi2Fatal;
+    }
+    if (!written) {
+        server_gone(b);
+        return fmi2Fatal;
+    }
+    fmi2Status worst = fmi2OK;
+    for (size_t i = 0; i < n; i++) {
+        for (;;) {
+            uint32_t reply[2];
+            int32_t status;
+            if (!read_all(b->from, reply, sizeof reply) || reply[1] < sizeof status) {
+                server_gone(b);
+                return fmi2Fatal;
+            }
+            free(b->reply);
+            b->reply = (unsigned char *)malloc(reply[1]);
+            if (!b->reply || !read_all(b->from, b->reply, reply[1])) {
+                server_gone(b);
+                return fmi2Fatal;
+            }
+            memcpy(&status, b->reply, sizeof status);
+            Reader r = {b->reply + sizeof status, reply[1] - sizeof status, 0, 0};
+            if (reply[0] == REPLY_LOG) {
+                char *category, *message;
+                rd_str(&r, &category);
+                rd_str(&r, &message);
+                say(&b->callbacks, b->name, (fmi2Status)status, category,
+                    message ? message : "(unreadable message)");
+                free(category);
+                free(message);
+                continue;
+            }
+            if (i + 1 < n && status > fmi2Warning)
+                sayf(b, (fmi2Status)status,
+                     "railval bridge: %s (sent with the call after it) returned status %d",
+                     op_name(b->ops[i]), (int)status);
+            if (status > (int32_t)worst) worst = (fmi2Status)status;
+            if (i + 1 == n && result) *result = r;
+            break;
+        }
+    }
+    return worst;
+}
+
+/* send one request (after the deferred ones) and wait for its result */
 static fmi2Status call(Bridge *b, uint32_t op, const Buffer *args, Reader *result) {
     if (b->dead) return fmi2Fatal;
     if (args && args->failed) {
         sayf(b, fmi2Fatal, "railval bridge: out of memory");
         return fmi2Fatal;
     }
-    uint32_t header[2] = {op, (uint32_t)(args ? args->size : 0)};
-    if (!write_all(b->to, header, sizeof header) ||
-        (header[1] && !write_all(b->to, args->data, header[1]))) {
-        server_gone(b);
+    append(b, op, args);
+    return exchange(b, result);
+}
+
+/* a set call, sent with the next call (or now, when the deferred requests are many) */
+static fmi2Status defer(Bridge *b, uint32_t op, const Buffer *args) {
+    if (b->dead) return fmi2Fatal;
+    if (args && args->failed) {
+        sayf(b, fmi2Fatal, "railval bridge: out of memory");
         return fmi2Fatal;
     }
-    for (;;) {
-        uint32_t reply[2];
-        int32_t status;
-        if (!read_all(b->from, reply, sizeof reply) || reply[1] < sizeof status) {
-            server_gone(b);
-            return fmi2Fatal;
-        }
-        free(b->reply);
-        b->reply = (unsigned char *)malloc(reply[1]);
-        if (!b->reply || !read_all(b->from, b->reply, reply[1])) {
-            server_gone(b);
-            return fmi2Fatal;
-        }
-        memcpy(&status, b->reply, sizeof status);
-        Reader r = {b->reply + sizeof status, reply[1] - sizeof status, 0, 0};
-        if (reply[0] == REPLY_LOG) {
-            char *category, *message;
-            rd_str(&r, &category);
-            rd_str(&r, &message);
-            say(&b->callbacks, b->name, (fmi2Status)status, category,
-                message ? message : "(unreadable message)");
-            free(category);
-            free(message);
-            continue;
-        }
-        if (result) *result = r;
-        return (fmi2Status)status;
-    }
+    append(b, op, args);
+    return b->pending.size > PENDING_MAX ? exchange(b, NULL) : fmi2OK;
 }
 
 static fmi2Status simple(fmi2Component c, uint32_t op) { return call((Bridge *)c, op, NULL, NULL); }
@@ -336,6 +411,8 @@ static void free_bridge(Bridge *b) {
     stop_server(b);
     free_strings(b);
     free(b->reply);
+    free(b->pending.data);
+    free(b->ops);
     free(b->name);
     free(b);
 }
@@ -443,7 +520,7 @@ static fmi2Status values(fmi2Component c, uint32_t op, const fmi2ValueReference 
     buf_put(&args, vr, n * sizeof *vr);
     if (in) buf_put(&args, in, n * item);
     Reader r = {0};
-    fmi2Status status = call((Bridge *)c, op, &args, &r);
+    fmi2Status status = in ? defer((Bridge *)c, op, &args) : call((Bridge *)c, op, &args, &r);
     free(args.data);
     if (out && status <= fmi2Warning) {
         const void *p = rd_take(&r, n * item);
@@ -617,7 +694,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean no_prior,
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) {
     Buffer args = {0};
     buf_f64(&args, t);
-    fmi2Status status = call((Bridge *)c, OP_SET_TIME, &args, NULL);
+    fmi2Status status = defer((Bridge *)c, OP_SET_TIME, &args);
     free(args.data);
     return status;
 }
@@ -628,7 +705,7 @@ static fmi2Status reals(fmi2Component c, uint32_t op, size_t n, const fmi2Real *
     buf_u32(&args, (uint32_t)n);
     if (in) buf_put(&args, in, n * sizeof *in);
     Reader r = {0};
-    fmi2Status status = call((Bridge *)c, op, &args, &r);
+    fmi2Status status = in ? defer((Bridge *)c, op, &args) : call((Bridge *)c, op, &args, &r);
     free(args.data);
     if (out && status <= fmi2Warning) {
         const void *p = rd_take(&r, n * sizeof *out);
