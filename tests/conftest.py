@@ -61,6 +61,7 @@ SLOW_FIXTURES = {
     "nominal_run": "one `railval run --workers 2` of the nominal case (about 30 s)",
     "outlier_run": "a run of the nominal case with an outlier section",
     "demo_runs": "the demo case's ten sections simulated (about 6 s)",
+    "win64_fmus": "three test FMUs cross-compiled for win64, run under Wine (about 20 s)",
 }
 
 

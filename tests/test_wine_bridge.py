@@ -159,18 +159,28 @@ def test_fmu_commands_name_the_route(
 
 @needs_wine
 def test_run_of_a_case_through_the_bridge(
-    tmp_path: Path, bridged: None, win64_fmus: dict[str, Path], faulty_fmu: Path
+    tmp_path: Path,
+    bridged: None,
+    win64_fmus: dict[str, Path],
+    faulty_fmu: Path,
+    machine_factor: float,
 ) -> None:
     """`railval run` of a small case (12 sections, 2 workers) with the win64 build scores
     the linux64 build's values; a DLL that segfaults, aborts or calls exit() fails its
-    section alone (its Windows process ends, the worker lives), the FMU's own log line
-    comes through, the record names the route, and nothing is left behind."""
-    faults = {"Z1S02": 1, "Z2S03": 7, "Z3S02": 3, "Z3S03": 5, "Z4S02": 4}
+    section alone (its Windows process ends, the worker lives), one that hangs is stopped
+    by the section timeout with its worker, the FMU's own log line comes through, the
+    record and report name the route, and nothing is left behind (files or processes)."""
+    faults = {"Z1S02": 1, "Z2S02": 2, "Z2S03": 7, "Z3S02": 3, "Z3S03": 5, "Z4S02": 4}
+    timeout = f"{8.0 * machine_factor:.1f}"  # the hanging section's; the others take < 1 s
     before = temp_leftovers()
     runs = {}
     for name, fmu in (("windows", win64_fmus["faulty"]), ("linux", faulty_fmu)):
         folder = make_faulty_case(tmp_path / name, faults, fmu=fmu)
-        result = runner.invoke(app, ["run", str(folder), "--workers", "2"], env={"COLUMNS": "300"})
+        result = runner.invoke(
+            app,
+            ["run", str(folder), "--workers", "2", "--section-timeout", timeout],
+            env={"COLUMNS": "300"},
+        )
         assert result.exit_code == 3, result.output
         assert "verdict: incomplete" in result.output and "Traceback" not in result.output
         (runs[name],) = list((folder / "runs").iterdir())
@@ -181,6 +191,7 @@ def test_run_of_a_case_through_the_bridge(
             assert "stopped answering (it ended with exit status 3" in text  # segfault, abort
             assert "(it ended with exit status 0: an exit() call inside the FMU" in text
             assert "fault 3: the model diverged at t = 0.5 s" in text  # the FMU's own log
+            assert "section Z2S02 could not be simulated: no result within its timeout" in text
     windows, linux = (
         pd.read_parquet(outputs(runs[n]) / "characteristic_values.parquet")
         for n in ("windows", "linux")
@@ -265,6 +276,7 @@ def test_without_wine_the_messages_name_what_to_install(
 
 
 @needs_wine
+@pytest.mark.slow  # compiles the bridge and sets up Wine's prefix: seconds
 def test_a_file_that_is_not_a_windows_dll_is_refused_by_name(tmp_path: Path, bridged: None) -> None:
     fmu = _fake_win64_fmu(tmp_path, b"MZ not a DLL")
     with pytest.raises(FmuError, match="not a Windows DLL") as raised:
