@@ -65,7 +65,8 @@ def bridged(bridge_cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.fixture(scope="session")
 def win64_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """win64-only builds of the mass-spring-damper, the faulty FMU and the licence quirk."""
+    """win64-only builds of the mass-spring-damper, the faulty FMU, the licence quirk and
+    the time-event FMU."""
     if MISSING:
         pytest.skip(f"the Wine bridge needs {', '.join(MISSING)}")
     out = tmp_path_factory.mktemp("win64")
@@ -73,6 +74,7 @@ def win64_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         "msd": "MassSpringDamper_fmi2",
         "faulty": "Faulty_fmi2",
         "licence": "QuirkLicence_fmi2",
+        "switch": "TimeSwitch_fmi2",
     }
     return {
         name: build_fmu(SOURCES / folder, out / f"{folder}_win64.fmu", target="win64").fmu
@@ -121,6 +123,26 @@ def test_win64_only_fmu_runs_as_its_linux_build(
     # step: force error <= RAMP dt, static response / k, factor 2 for the start transient
     bound = 1e-6 if interface == "ModelExchange" else 2 * RAMP * 1e-3 / STIFFNESS
     assert np.abs(windows["mass.position"] - x).max() < bound
+
+
+@needs_wine
+@pytest.mark.parametrize("interface", ["ModelExchange", "CoSimulation"])
+def test_events_and_an_early_end_through_the_bridge(
+    interface: str, bridged: None, win64_fmus: dict[str, Path], switch_fmus: dict[str, Path]
+) -> None:
+    """The time-event FMU asks to end at t_stop = 0.3 s (Model Exchange: its event
+    update; Co-Simulation: fmi2Discard, then the status queries): through the bridge the
+    run ends where the linux64 build's does, with its samples and warning."""
+    results = {}
+    for name, path in (("windows", win64_fmus["switch"]), ("linux", switch_fmus["fmi2"])):
+        with Fmu(path, interface=interface) as fmu:  # type: ignore[arg-type]
+            results[name] = fmu.simulate(
+                start_values={"t_stop": 0.3}, stop_time=1.0, output_interval=0.01, strict=False
+            )
+    windows, linux = results["windows"], results["linux"]
+    assert windows.terminated_at == linux.terminated_at == pytest.approx(0.3, abs=1e-9)
+    pd.testing.assert_frame_equal(windows.signals, linux.signals, check_exact=True)
+    assert any("ended the run" in w for w in windows.warnings)
 
 
 @needs_wine

@@ -125,30 +125,19 @@ static inline const void *rd_take(Reader *r, size_t n) {
     return p;
 }
 
-static inline uint32_t rd_u32(Reader *r) {
-    uint32_t v = 0;
-    const void *p = rd_take(r, sizeof v);
-    if (p) memcpy(&v, p, sizeof v);
-    return v;
-}
-static inline int32_t rd_i32(Reader *r) {
-    int32_t v = 0;
-    const void *p = rd_take(r, sizeof v);
-    if (p) memcpy(&v, p, sizeof v);
-    return v;
-}
-static inline uint64_t rd_u64(Reader *r) {
-    uint64_t v = 0;
-    const void *p = rd_take(r, sizeof v);
-    if (p) memcpy(&v, p, sizeof v);
-    return v;
-}
-static inline double rd_f64(Reader *r) {
-    double v = 0;
-    const void *p = rd_take(r, sizeof v);
-    if (p) memcpy(&v, p, sizeof v);
-    return v;
-}
+/* a number of `type` read from the message (0 past its end) */
+#define READ_NUMBER(name, type)                                                           \
+    static inline type name(Reader *r) {                                                  \
+        type v = 0;                                                                       \
+        const void *p = rd_take(r, sizeof v);                                             \
+        if (p) memcpy(&v, p, sizeof v);                                                   \
+        return v;                                                                         \
+    }
+READ_NUMBER(rd_u32, uint32_t)
+READ_NUMBER(rd_i32, int32_t)
+READ_NUMBER(rd_u64, uint64_t)
+READ_NUMBER(rd_f64, double)
+
 /* a string as a pointer into the message (copied, NUL-terminated, into *store, which the
  * caller frees); NULL for a NULL string */
 static inline const char *rd_str(Reader *r, char **store) {

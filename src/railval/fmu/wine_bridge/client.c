@@ -232,6 +232,26 @@ static fmi2Status defer(Bridge *b, uint32_t op, const Buffer *args) {
 
 static fmi2Status simple(fmi2Component c, uint32_t op) { return call((Bridge *)c, op, NULL, NULL); }
 
+/* call `op` with `args` (freed here); `bytes` of its result copied to `out` */
+static fmi2Status call_into(fmi2Component c, uint32_t op, Buffer *args, void *out, size_t bytes) {
+    Reader r = {0};
+    fmi2Status status = call((Bridge *)c, op, args, &r);
+    free(args->data);
+    if (out && status <= fmi2Warning) {
+        const void *p = rd_take(&r, bytes);
+        if (!p) return fmi2Fatal;
+        memcpy(out, p, bytes);
+    }
+    return status;
+}
+
+/* a set call with `args` (freed here), deferred */
+static fmi2Status defer_free(fmi2Component c, uint32_t op, Buffer *args) {
+    fmi2Status status = defer((Bridge *)c, op, args);
+    free(args->data);
+    return status;
+}
+
 /* settings ----------------------------------------------------------------------------- */
 
 typedef struct {
@@ -486,9 +506,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
     buf_i32(&args, on);
     buf_u32(&args, (uint32_t)n);
     for (size_t i = 0; i < n; i++) buf_str(&args, categories[i]);
-    fmi2Status status = call((Bridge *)c, OP_SET_DEBUG_LOGGING, &args, NULL);
-    free(args.data);
-    return status;
+    return call_into(c, OP_SET_DEBUG_LOGGING, &args, NULL, 0);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol,
@@ -499,9 +517,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Rea
     buf_f64(&args, start);
     buf_i32(&args, stop_defined);
     buf_f64(&args, stop);
-    fmi2Status status = call((Bridge *)c, OP_SETUP_EXPERIMENT, &args, NULL);
-    free(args.data);
-    return status;
+    return call_into(c, OP_SETUP_EXPERIMENT, &args, NULL, 0);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return simple(c, OP_ENTER_INITIALIZATION_MODE); }
@@ -519,15 +535,7 @@ static fmi2Status values(fmi2Component c, uint32_t op, const fmi2ValueReference 
     buf_u32(&args, (uint32_t)n);
     buf_put(&args, vr, n * sizeof *vr);
     if (in) buf_put(&args, in, n * item);
-    Reader r = {0};
-    fmi2Status status = in ? defer((Bridge *)c, op, &args) : call((Bridge *)c, op, &args, &r);
-    free(args.data);
-    if (out && status <= fmi2Warning) {
-        const void *p = rd_take(&r, n * item);
-        if (!p) return fmi2Fatal;
-        memcpy(out, p, n * item);
-    }
-    return status;
+    return in ? defer_free(c, op, &args) : call_into(c, op, &args, out, n * item);
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
@@ -571,9 +579,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     buf_u32(&args, (uint32_t)n);
     buf_put(&args, vr, n * sizeof *vr);
     for (size_t i = 0; i < n; i++) buf_str(&args, v[i]);
-    fmi2Status status = call((Bridge *)c, OP_SET_STRING, &args, NULL);
-    free(args.data);
-    return status;
+    return call_into(c, OP_SET_STRING, &args, NULL, 0);
 }
 
 /* an FMU state lives in the server: the client holds its address there as a token */
@@ -612,15 +618,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte bytes
     Buffer args = {0};
     buf_u64(&args, (uint64_t)(uintptr_t)s);
     buf_u64(&args, (uint64_t)size);
-    Reader r = {0};
-    fmi2Status status = call((Bridge *)c, OP_SERIALIZE_FMU_STATE, &args, &r);
-    free(args.data);
-    if (status <= fmi2Warning) {
-        const void *p = rd_take(&r, size);
-        if (!p) return fmi2Fatal;
-        memcpy(bytes, p, size);
-    }
-    return status;
+    return call_into(c, OP_SERIALIZE_FMU_STATE, &args, bytes, size);
 }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
                                    fmi2FMUstate *s) {
@@ -644,15 +642,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     buf_u32(&args, (uint32_t)n_known);
     buf_put(&args, known, n_known * sizeof *known);
     buf_put(&args, seed, n_known * sizeof *seed);
-    Reader r = {0};
-    fmi2Status status = call((Bridge *)c, OP_GET_DIRECTIONAL_DERIVATIVE, &args, &r);
-    free(args.data);
-    if (status <= fmi2Warning) {
-        const void *p = rd_take(&r, n_unknown * sizeof *out);
-        if (!p) return fmi2Fatal;
-        memcpy(out, p, n_unknown * sizeof *out);
-    }
-    return status;
+    return call_into(c, OP_GET_DIRECTIONAL_DERIVATIVE, &args, out, n_unknown * sizeof *out);
 }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
@@ -694,9 +684,7 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean no_prior,
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) {
     Buffer args = {0};
     buf_f64(&args, t);
-    fmi2Status status = defer((Bridge *)c, OP_SET_TIME, &args);
-    free(args.data);
-    return status;
+    return defer_free(c, OP_SET_TIME, &args);
 }
 
 /* n reals to the FMU (in) or from it (out) */
@@ -704,15 +692,7 @@ static fmi2Status reals(fmi2Component c, uint32_t op, size_t n, const fmi2Real *
     Buffer args = {0};
     buf_u32(&args, (uint32_t)n);
     if (in) buf_put(&args, in, n * sizeof *in);
-    Reader r = {0};
-    fmi2Status status = in ? defer((Bridge *)c, op, &args) : call((Bridge *)c, op, &args, &r);
-    free(args.data);
-    if (out && status <= fmi2Warning) {
-        const void *p = rd_take(&r, n * sizeof *out);
-        if (!p) return fmi2Fatal;
-        memcpy(out, p, n * sizeof *out);
-    }
-    return status;
+    return in ? defer_free(c, op, &args) : call_into(c, op, &args, out, n * sizeof *out);
 }
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n) {
@@ -738,9 +718,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
     buf_put(&args, vr, n * sizeof *vr);
     buf_put(&args, order, n * sizeof *order);
     buf_put(&args, v, n * sizeof *v);
-    fmi2Status status = call((Bridge *)c, OP_SET_REAL_INPUT_DERIVATIVES, &args, NULL);
-    free(args.data);
-    return status;
+    return call_into(c, OP_SET_REAL_INPUT_DERIVATIVES, &args, NULL, 0);
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
@@ -749,15 +727,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     buf_u32(&args, (uint32_t)n);
     buf_put(&args, vr, n * sizeof *vr);
     buf_put(&args, order, n * sizeof *order);
-    Reader r = {0};
-    fmi2Status status = call((Bridge *)c, OP_GET_REAL_OUTPUT_DERIVATIVES, &args, &r);
-    free(args.data);
-    if (status <= fmi2Warning) {
-        const void *p = rd_take(&r, n * sizeof *v);
-        if (!p) return fmi2Fatal;
-        memcpy(v, p, n * sizeof *v);
-    }
-    return status;
+    return call_into(c, OP_GET_REAL_OUTPUT_DERIVATIVES, &args, v, n * sizeof *v);
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
@@ -765,9 +735,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     buf_f64(&args, t);
     buf_f64(&args, h);
     buf_i32(&args, no_prior);
-    fmi2Status status = call((Bridge *)c, OP_DO_STEP, &args, NULL);
-    free(args.data);
-    return status;
+    return call_into(c, OP_DO_STEP, &args, NULL, 0);
 }
 
 /* the status queries: kind in, one value out (`size` bytes, or a string) */
@@ -779,29 +747,27 @@ static fmi2Status status_of(fmi2Component c, uint32_t op, fmi2StatusKind kind, R
     return status;
 }
 
+_Static_assert(sizeof(fmi2Status) == sizeof(int32_t), "fmi2Status travels as an int32");
+
+/* a status query's value (4 or 8 bytes) copied to `value` */
+static fmi2Status status_into(fmi2Component c, uint32_t op, fmi2StatusKind kind, void *value,
+                              size_t size) {
+    Buffer args = {0};
+    buf_i32(&args, (int32_t)kind);
+    return call_into(c, op, &args, value, size);
+}
+
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Status *value) {
-    Reader r = {0};
-    fmi2Status status = status_of(c, OP_GET_STATUS, kind, &r);
-    if (status <= fmi2Warning) *value = (fmi2Status)rd_i32(&r);
-    return status;
+    return status_into(c, OP_GET_STATUS, kind, value, sizeof(int32_t)); /* an int-sized enum */
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Real *value) {
-    Reader r = {0};
-    fmi2Status status = status_of(c, OP_GET_REAL_STATUS, kind, &r);
-    if (status <= fmi2Warning) *value = rd_f64(&r);
-    return status;
+    return status_into(c, OP_GET_REAL_STATUS, kind, value, sizeof *value);
 }
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Integer *value) {
-    Reader r = {0};
-    fmi2Status status = status_of(c, OP_GET_INTEGER_STATUS, kind, &r);
-    if (status <= fmi2Warning) *value = rd_i32(&r);
-    return status;
+    return status_into(c, OP_GET_INTEGER_STATUS, kind, value, sizeof *value);
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Boolean *value) {
-    Reader r = {0};
-    fmi2Status status = status_of(c, OP_GET_BOOLEAN_STATUS, kind, &r);
-    if (status <= fmi2Warning) *value = rd_i32(&r);
-    return status;
+    return status_into(c, OP_GET_BOOLEAN_STATUS, kind, value, sizeof *value);
 }
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind kind, fmi2String *value) {
     Bridge *b = (Bridge *)c;
