@@ -346,3 +346,50 @@ def test_a_failing_set_call_is_named_by_the_call_it_travelled_with(
         finally:
             binding.free_instance(fmu)
             fmu.freeLibrary()
+
+
+@needs_wine
+@pytest.mark.slow  # cross-compiles two DLLs and runs Wine
+def test_a_dll_whose_runtime_is_missing_is_named(tmp_path: Path, bridged: None) -> None:
+    """A vendor DLL that imports a runtime DLL the FMU does not ship: check and
+    simulate name the import (warning) and Windows' refusal (error 126, with what it
+    means); with the runtime DLL beside it, it runs and the warning is gone."""
+    from railval.fmu.build import WIN64_COMPILER, fmi_headers_dir
+
+    (tmp_path / "vendor.c").write_text(
+        "__declspec(dllexport) double vendor_gain(double x) { return 2 * x; }\n"
+    )
+    (tmp_path / "use.c").write_text(
+        "double vendor_gain(double);\n"
+        "double railval_uses_vendor(double x) { return vendor_gain(x); }\n"
+    )
+    runtime = tmp_path / "vendorruntime.dll"
+    subprocess.run(
+        [WIN64_COMPILER, "-shared", str(tmp_path / "vendor.c"), "-o", str(runtime),
+         f"-Wl,--out-implib,{tmp_path / 'libvendorruntime.a'}"],
+        check=True,
+    )  # fmt: skip
+    fmu = _fake_win64_fmu(tmp_path, b"")
+    sources = SOURCES / "MassSpringDamper_fmi2" / "sources"
+    subprocess.run(
+        [WIN64_COMPILER, "-std=c99", "-O2", "-shared", f"-I{sources}", f"-I{fmi_headers_dir()}",
+         *map(str, sorted(sources.glob("*.c"))), str(tmp_path / "use.c"), f"-L{tmp_path}",
+         "-lvendorruntime", "-o", str(fmu / "binaries" / "win64" / "MassSpringDamper.dll")],
+        check=True,
+    )  # fmt: skip
+    warning = (
+        "its win64 DLL imports vendorruntime.dll, found neither beside it nor among Wine's "
+        "system DLLs"
+    )
+    check = runner.invoke(app, ["fmu", "check", str(fmu)], env={"COLUMNS": "300"})
+    text = " ".join(check.output.split())
+    assert check.exit_code == 1, check.output
+    assert warning in text
+    assert "failed: error 126" in text and "(the DLL or a DLL it imports is missing)" in text
+    simulate = runner.invoke(app, ["fmu", "simulate", str(fmu), "-t", "0.1"])
+    assert simulate.exit_code == 2 and "error 126" in simulate.output, simulate.output
+    shutil.copyfile(runtime, fmu / "binaries" / "win64" / "vendorruntime.dll")
+    simulate = runner.invoke(app, ["fmu", "simulate", str(fmu), "-t", "0.1"])
+    assert simulate.exit_code == 0, simulate.output
+    assert "binary: win64 binary under Wine" in simulate.output
+    assert "vendorruntime.dll" not in simulate.output

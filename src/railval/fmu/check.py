@@ -224,6 +224,7 @@ def check_fmu(
                     problems.extend(f"{interface}: {p}" for p in exc.problems)
                     continue
                 passed.append(f"{interface}: no binary for this platform: its {route}")
+                warnings.extend(f"{interface}: {w}" for w in package.bridge_warnings(interface))
             _check_interface(
                 package,
                 interface,

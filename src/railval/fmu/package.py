@@ -285,6 +285,11 @@ class FmuPackage:
             return f"{platform_folder(desc.fmi_version)} binary"
         return self._bridge(interface).route
 
+    def bridge_warnings(self, interface: Interface) -> list[str]:
+        """What may keep the win64 DLL behind the bridge from loading (DLLs it imports
+        that are not there); empty for a binary loaded as it is."""
+        return [] if self.windows_dll(interface) is None else self._bridge(interface).warnings
+
     def missing_exports(self, interface: Interface) -> list[str]:
         """FMI functions the Windows DLL behind the bridge does not export (the bridge's
         library exports them all); empty for a binary loaded as it is."""

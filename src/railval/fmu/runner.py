@@ -222,6 +222,7 @@ class Fmu:
             # up here); the route in words: "linux64 binary", or the bridge and Wine
             self.bridged = self.package.windows_dll(self.interface) is not None
             self.route = self.package.route(self.interface)
+            self.warnings += self.package.bridge_warnings(self.interface)
             name, self.engine_reason = choose_engine(self.package.description, engine)
             self._engine: Engine = ENGINES[name](self.package, self.interface, "fresh")
         except BaseException:

@@ -235,29 +235,45 @@ def _set_up_prefix(build: BridgeBuild) -> None:
         )
 
 
-def dll_exports(dll: Path) -> set[str]:
-    """Names a Windows DLL exports (read from its PE export table).
+def read_dll(dll: Path) -> tuple[set[str], list[str]]:
+    """The names a Windows DLL exports and the DLLs it imports (from its PE export and
+    import tables).
 
     Raises
     ------
     FmuError
-        The file is not a Windows DLL.
+        The file is not a 64-bit x86 Windows DLL.
     """
     import pefile
 
+    directories = [
+        pefile.DIRECTORY_ENTRY[f"IMAGE_DIRECTORY_ENTRY_{name}"] for name in ("EXPORT", "IMPORT")
+    ]
     try:
         pe = pefile.PE(str(dll), fast_load=True)
-        pe.parse_data_directories(
-            directories=[pefile.DIRECTORY_ENTRY["IMAGE_DIRECTORY_ENTRY_EXPORT"]]
-        )
+        pe.parse_data_directories(directories=directories)
     except (OSError, pefile.PEFormatError) as exc:
         raise FmuError(f"not a Windows DLL: {exc}", path=dll) from exc
-    if pe.FILE_HEADER.Machine != pefile.MACHINE_TYPE["IMAGE_FILE_MACHINE_AMD64"]:
-        raise FmuError("not a 64-bit x86 (win64) DLL", path=dll)
-    table = getattr(pe, "DIRECTORY_ENTRY_EXPORT", None)
-    names = {s.name.decode(errors="replace") for s in table.symbols if s.name} if table else set()
-    pe.close()
-    return names
+    try:
+        if pe.FILE_HEADER.Machine != pefile.MACHINE_TYPE["IMAGE_FILE_MACHINE_AMD64"]:
+            raise FmuError("not a 64-bit x86 (win64) DLL", path=dll)
+        table = getattr(pe, "DIRECTORY_ENTRY_EXPORT", None)
+        symbols = table.symbols if table else []
+        exports = {s.name.decode(errors="replace") for s in symbols if s.name}
+        entries = getattr(pe, "DIRECTORY_ENTRY_IMPORT", [])
+        imports = [e.dll.decode(errors="replace") for e in entries]
+    finally:
+        pe.close()
+    return exports, imports
+
+
+def unresolved_imports(dll: Path, imports: list[str], prefix: Path) -> list[str]:
+    """The DLLs ``dll`` imports that are neither beside it nor among Wine's system DLLs
+    in ``prefix`` (names compared without case, as Windows does)."""
+    beside = {p.name.lower() for p in dll.parent.iterdir()}
+    system = prefix / "drive_c" / "windows" / "system32"
+    known = {p.name.lower() for p in system.iterdir()} if system.is_dir() else set()
+    return [name for name in imports if name.lower() not in beside | known]
 
 
 class Bridge:
@@ -268,7 +284,17 @@ class Bridge:
         self.build = bridge_build()
         self.dll = dll
         self.identifier = identifier
-        self.exports = dll_exports(dll)
+        self.exports, imports = read_dll(dll)
+        missing = unresolved_imports(dll, imports, self.build.prefix)
+        self.warnings = (
+            [
+                f"its win64 DLL imports {', '.join(missing)}, found neither beside it nor "
+                "among Wine's system DLLs: it will not load unless Wine finds them elsewhere "
+                "(ask the supplier for the runtime DLLs the FMU needs)"
+            ]
+            if missing
+            else []
+        )
 
     @contextlib.contextmanager
     def library(self) -> Iterator[Path]:

@@ -417,8 +417,9 @@ static void load(const char *path) {
         char text[512] = "";
         FormatMessageA(FORMAT_MESSAGE_FROM_SYSTEM | FORMAT_MESSAGE_IGNORE_INSERTS, NULL, code,
                        0, text, sizeof text, NULL);
-        snprintf(load_error, sizeof load_error, "LoadLibrary(%s) failed: error %lu %s", path,
-                 (unsigned long)code, text);
+        snprintf(load_error, sizeof load_error, "LoadLibrary(%s) failed: error %lu %s%s", path,
+                 (unsigned long)code, text,
+                 code == ERROR_MOD_NOT_FOUND ? " (the DLL or a DLL it imports is missing)" : "");
     }
 }
 
