@@ -6,9 +6,10 @@ from pathlib import Path
 
 import typer
 from rich.markup import escape
+from rich.table import Table
 
 from railval.cli.common import compact_table, console, exit_on_error, quantity_label
-from railval.profile import Sourced, load_profile
+from railval.profile import Profile, Sourced, load_profile
 
 STATUS_STYLE = {"seed": "green", "user": "cyan", "provisional": "yellow"}
 
@@ -45,6 +46,33 @@ def limits(
     console.print(
         f"[bold]{escape(prof.title)}[/] ({escape(prof.id)}; from {escape(', '.join(prof.origin))})"
     )
+    for table in (
+        *_quantity_tables(prof),
+        _plausibility_table(prof),
+        _design_table(prof),
+        _zones_table(prof),
+        _rules_table(prof),
+    ):
+        console.print(table)
+    provisional = prof.provisional_values()
+    provisional_symbols = ", ".join(prof.quantities[q].symbol for q in prof.provisional_limits())
+    if provisional:
+        console.print(
+            f"[yellow]{len(provisional)} of {len(prof.all_values())} values are provisional "
+            "(not verified against EN 14363); limits provisional for: "
+            f"{provisional_symbols or 'none'}[/]"
+        )
+    if sources:
+        src = compact_table("Sources")
+        for column in ("value", "status", "source"):
+            src.add_column(column, overflow="fold")
+        for key, value in prof.all_values().items():
+            src.add_row(escape(key), _status(value), escape(str(value.source)))
+        console.print(src)
+
+
+def _quantity_tables(prof: Profile) -> tuple[Table, Table]:
+    """The quantities with their limits, and their signal processing."""
     table = compact_table("Validation quantities")
     for column in ("quantity", "symbol", "zones", "limits\nmean, std", "limit\nstatus"):
         table.add_column(column, no_wrap=True)
@@ -80,8 +108,10 @@ def limits(
             status,
         )
         chain.add_row(symbol, escape(filter_text), sliding, escape(stat))
-    console.print(table)
-    console.print(chain)
+    return table, chain
+
+
+def _plausibility_table(prof: Profile) -> Table:
     plausible = compact_table(
         "Plausibility bounds (outside: flagged and never validated; measured samples refused)"
     )
@@ -100,14 +130,19 @@ def limits(
             f"{s_low:g} .. {s_high:g} {q.signal_unit}",
             f"[{STATUS_STYLE[worst]}]{worst}[/]",
         )
-    console.print(plausible)
-    d = prof.design
+    return plausible
+
+
+def _design_table(prof: Profile) -> Table:
     design = compact_table("Design rules")
     for column in ("rule", "value", "status"):
         design.add_column(column)
-    for name, value in vars(d).items():
+    for name, value in vars(prof.design).items():
         design.add_row(escape(name), escape(_cell(value)), _status(value))
-    console.print(design)
+    return design
+
+
+def _zones_table(prof: Profile) -> Table:
     zones = compact_table("Test zones (min radius <= R < max radius)")
     for column in ("zone", "name", "radius [m]", "min section\nlength [m]", "status"):
         zones.add_column(escape(column))
@@ -121,7 +156,10 @@ def limits(
             f"{zone.min_section_length_m.value:g}",
             f"[{STATUS_STYLE[worst]}]{worst}[/]",
         )
-    console.print(zones)
+    return zones
+
+
+def _rules_table(prof: Profile) -> Table:
     rules = compact_table("Rules on the inputs (error: refused; warning: kept as evidence)")
     for column in ("rule", "value", "severity", "status"):
         rules.add_column(column)
@@ -129,19 +167,4 @@ def limits(
         rules.add_row(
             escape(rule.id), escape(_cell(rule.value)), rule.severity, _status(rule.value)
         )
-    console.print(rules)
-    provisional = prof.provisional_values()
-    provisional_symbols = ", ".join(prof.quantities[q].symbol for q in prof.provisional_limits())
-    if provisional:
-        console.print(
-            f"[yellow]{len(provisional)} of {len(prof.all_values())} values are provisional "
-            "(not verified against EN 14363); limits provisional for: "
-            f"{provisional_symbols or 'none'}[/]"
-        )
-    if sources:
-        src = compact_table("Sources")
-        for column in ("value", "status", "source"):
-            src.add_column(column, overflow="fold")
-        for key, value in prof.all_values().items():
-            src.add_row(escape(key), _status(value), escape(str(value.source)))
-        console.print(src)
+    return rules
