@@ -167,13 +167,7 @@ class FmpyEngine(Engine):
             last_time[0] = time
             return True
 
-        inputs = None
-        if spec.input_time is not None and spec.input_values:
-            dtype = [("time", np.float64)] + [(n, np.float64) for n in spec.input_values]
-            inputs = np.empty(len(spec.input_time), dtype=dtype)
-            inputs["time"] = spec.input_time
-            for name, values in spec.input_values.items():
-                inputs[name] = values
+        inputs = _input_table(spec)
         # FMPy's CVode right-hand side is a ctypes callback: an FMI error raised inside it
         # reaches Python only as an "unraisable" exception; keep it to name the function.
         in_callback: list[FMICallException] = []
@@ -206,34 +200,42 @@ class FmpyEngine(Engine):
                 fmu_instance=self._instance,
                 step_finished=step_finished,
             )
-        except FMICallException as exc:
-            raise SimulationError(
+        except Exception as exc:  # FMPy's FMI errors, and CVode failures as bare Exception
+            raise self._simulation_error(exc, in_callback, last_time[0]) from exc
+        finally:
+            sys.unraisablehook = previous_hook
+            self._instance.__dict__.pop("doStep", None)
+        return self._raw_result(result, spec)
+
+    def _simulation_error(
+        self, exc: Exception, in_callback: list[FMICallException], time: float
+    ) -> SimulationError:
+        """FMPy's exception as railval's, naming the FMI function (also one that failed
+        inside CVode's right-hand side) and the time reached."""
+        if isinstance(exc, FMICallException):
+            return SimulationError(
                 f"FMI call failed with status {exc.status} "
                 f"({_STATUS[exc.status] if 0 <= exc.status < 5 else 'illegal'})",
                 function=exc.function,
                 status=exc.status,
-                time=last_time[0],
+                time=time,
                 **self._error_log(),
-            ) from exc
-        except Exception as exc:  # CVode failures and others come as bare Exception
-            if in_callback:
-                first = in_callback[0]
-                raise SimulationError(
-                    f"FMI call failed with status {first.status} inside the solver ({exc})",
-                    function=first.function,
-                    status=first.status,
-                    time=last_time[0],
-                    **self._error_log(),
-                ) from exc
-            raise SimulationError(
-                f"simulation failed: {exc}",
-                function="simulate_fmu",
-                time=last_time[0],
+            )
+        if in_callback:
+            first = in_callback[0]
+            return SimulationError(
+                f"FMI call failed with status {first.status} inside the solver ({exc})",
+                function=first.function,
+                status=first.status,
+                time=time,
                 **self._error_log(),
-            ) from exc
-        finally:
-            sys.unraisablehook = previous_hook
-            self._instance.__dict__.pop("doStep", None)
+            )
+        return SimulationError(
+            f"simulation failed: {exc}", function="simulate_fmu", time=time, **self._error_log()
+        )
+
+    def _raw_result(self, result: Any, spec: RunSpec) -> RawResult:
+        """FMPy's result on the uniform output grid, with an early end noted."""
         time = np.asarray(result["time"], dtype=float)
         # FMPy adds communication points at input discontinuities and discrete input
         # changes between output points: keep the uniform output grid only
@@ -281,3 +283,15 @@ class FmpyEngine(Engine):
             except Exception:
                 log.warning("freeing the FMU instance failed", exc_info=True)
             self._instance = None
+
+
+def _input_table(spec: RunSpec) -> np.ndarray | None:
+    """The inputs as FMPy takes them: a structured array with a ``time`` field."""
+    if spec.input_time is None or not spec.input_values:
+        return None
+    dtype = [("time", np.float64)] + [(n, np.float64) for n in spec.input_values]
+    inputs = np.empty(len(spec.input_time), dtype=dtype)
+    inputs["time"] = spec.input_time
+    for name, values in spec.input_values.items():
+        inputs[name] = values
+    return inputs
