@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import typer
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
 
 from railval.cli.common import (
     CONTEXT,
@@ -201,6 +202,64 @@ def _to_limit(x: float, limit: float) -> str:
 
 def render(result: RunResult, folder: Path | None = None) -> None:
     """Method 2 tables of a run (and where it was archived: ``folder``, its bag)."""
+    m2 = result.method2
+    console.print(_method2_table(result))
+    flagged = [s for s in m2.quantities if s.implausible]
+    if flagged:
+        console.print(
+            "[bold red]! implausible values[/] (not finite, or outside the profile's "
+            "plausible range; each named below): "
+            + escape(", ".join(f"{s.symbol} {s.implausible}" for s in flagged))
+            + "; such a quantity fails and the verdict cannot be validated",
+            highlight=False,
+        )
+    console.print(_zones_table(result))
+    failing = [s.symbol for s in m2.quantities if s.passed is False]
+    if failing:
+        console.print(
+            f"[bold red]beyond the validation limits:[/] {escape(', '.join(failing))}",
+            highlight=False,
+        )
+    for f in m2.findings:
+        style = {"error": "red", "warning": "yellow", "notice": "cyan"}[f.severity]
+        console.print(f"[{style}]{f.severity}[/]: {escape(f.message)}", highlight=False)
+    _compliance([str(w) for w in result.warnings])
+    for r in result.robustness:
+        how = "all" if r.exact else f"{r.evaluated:,} sampled"
+        interval = (
+            "" if r.exact else f", 95 % interval {100 * r.ci_low:.1f}-{100 * r.ci_high:.1f} %"
+        )
+        console.print(
+            f"robustness: {100 * r.share:.1f} % of the {r.combinations:,} selections of "
+            f"{escape(r.label)} sections per zone validate ({how}{interval})",
+            highlight=False,
+        )
+    _verdict(result, folder)
+
+
+def _verdict(result: RunResult, folder: Path | None) -> None:
+    """The verdict with the stages' times, and where the run was archived."""
+    m2 = result.method2
+    color = {"validated": "green", "not validated": "red", "incomplete": "yellow"}[m2.verdict]
+    t = result.timings
+    console.print(
+        # the sections are processed here while the workers simulate the next ones: the
+        # processing time is mostly inside the simulation's, not after it
+        f"[bold {color}]verdict: {escape(m2.verdict_text)}[/]  "
+        f"(simulation {t.simulation_s:.1f} s, "
+        f"processing {t.processing_s:.2f} s meanwhile, scoring {t.scoring_s:.3f} s)"
+    )
+    if folder is not None:
+        console.print(f"run archived as the BagIt bag [bold]{escape(str(folder))}[/]")
+        report = folder / "data" / "outputs" / "report.html"
+        console.print(f"report: [bold]{escape(str(report))}[/]")
+        zipped = folder.with_name(folder.name + ".zip")
+        if zipped.is_file():
+            console.print(f"single-file copy: [bold]{escape(str(zipped))}[/]")
+
+
+def _method2_table(result: RunResult) -> Table:
+    """Method 2 per quantity: means and stds against their limits."""
     case, m2 = result.case, result.method2
     title = f"{case.name}: EN 14363:2016 Validation Method 2"
     if case.synthetic:
@@ -238,16 +297,12 @@ def render(result: RunResult, folder: Path | None = None) -> None:
             _normalised(s.normalised_std, bool(s.implausible)),
             status,
         )
-    console.print(table)
-    flagged = [s for s in m2.quantities if s.implausible]
-    if flagged:
-        console.print(
-            "[bold red]! implausible values[/] (not finite, or outside the profile's "
-            "plausible range; each named below): "
-            + escape(", ".join(f"{s.symbol} {s.implausible}" for s in flagged))
-            + "; such a quantity fails and the verdict cannot be validated",
-            highlight=False,
-        )
+    return table
+
+
+def _zones_table(result: RunResult) -> Table:
+    """Sections per zone, and how many of them failed."""
+    case = result.case
     zones = compact_table("Sections per zone")
     zones.add_column("zone")
     zones.add_column("sections", justify="right")
@@ -256,43 +311,7 @@ def render(result: RunResult, folder: Path | None = None) -> None:
         in_zone = [s.id for s in case.sections if s.zone == zone]
         lost = sum(sid in result.failed_sections for sid in in_zone)
         zones.add_row(str(zone), str(len(in_zone)), f"[red]{lost}[/]" if lost else "0")
-    console.print(zones)
-    failing = [s.symbol for s in m2.quantities if s.passed is False]
-    if failing:
-        console.print(
-            f"[bold red]beyond the validation limits:[/] {escape(', '.join(failing))}",
-            highlight=False,
-        )
-    for f in m2.findings:
-        style = {"error": "red", "warning": "yellow", "notice": "cyan"}[f.severity]
-        console.print(f"[{style}]{f.severity}[/]: {escape(f.message)}", highlight=False)
-    _compliance([str(w) for w in result.warnings])
-    for r in result.robustness:
-        how = "all" if r.exact else f"{r.evaluated:,} sampled"
-        interval = (
-            "" if r.exact else f", 95 % interval {100 * r.ci_low:.1f}-{100 * r.ci_high:.1f} %"
-        )
-        console.print(
-            f"robustness: {100 * r.share:.1f} % of the {r.combinations:,} selections of "
-            f"{escape(r.label)} sections per zone validate ({how}{interval})",
-            highlight=False,
-        )
-    color = {"validated": "green", "not validated": "red", "incomplete": "yellow"}[m2.verdict]
-    t = result.timings
-    console.print(
-        # the sections are processed here while the workers simulate the next ones: the
-        # processing time is mostly inside the simulation's, not after it
-        f"[bold {color}]verdict: {escape(m2.verdict_text)}[/]  "
-        f"(simulation {t.simulation_s:.1f} s, "
-        f"processing {t.processing_s:.2f} s meanwhile, scoring {t.scoring_s:.3f} s)"
-    )
-    if folder is not None:
-        console.print(f"run archived as the BagIt bag [bold]{escape(str(folder))}[/]")
-        report = folder / "data" / "outputs" / "report.html"
-        console.print(f"report: [bold]{escape(str(report))}[/]")
-        zipped = folder.with_name(folder.name + ".zip")
-        if zipped.is_file():
-            console.print(f"single-file copy: [bold]{escape(str(zipped))}[/]")
+    return zones
 
 
 def synth(
