@@ -298,6 +298,11 @@ def _section_rows(
     frame: pd.DataFrame,
     traces: SectionTraces | None = None,
 ) -> list[dict[str, object]]:
+    """The value rows (section, quantity, signal, simulated, measured) of one section.
+
+    Long by reason: the simulated and the measured side go through the same steps side
+    by side (signals converted, filter extent, window, characteristic values, the
+    report's traces), kept together so that no step is applied to one side only."""
     rows: list[dict[str, object]] = []
     profile = case.profile
     duration = section.duration_s

@@ -202,6 +202,11 @@ def _quantity_change(qa: dict[str, Any] | None, qb: dict[str, Any] | None) -> Qu
 def _value_changes(
     a: pd.DataFrame, b: pd.DataFrame, limits: dict[str, dict[str, Any]], notes: list[str]
 ) -> tuple[list[ValueChange], list[tuple[str, str, str]], list[tuple[str, str, str]]]:
+    """The value-by-value changes between two runs' characteristic values, and the
+    rows only one of them has.
+
+    Long by reason: the two tables are checked, joined and compared in one pass,
+    every problem of a row counted."""
     for name, frame in (("A", a), ("B", b)):
         missing = [c for c in COLUMNS if c not in frame.columns]
         if missing:

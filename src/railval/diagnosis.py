@@ -148,7 +148,10 @@ def leave_one_out(
 
 
 def diagnose_quantity(q: Quantity, rows: pd.DataFrame, profile: Profile) -> QuantityDiagnosis:
-    """:class:`QuantityDiagnosis` of one quantity from its rows of the table."""
+    """:class:`QuantityDiagnosis` of one quantity from its rows of the table.
+
+    Long by reason: the diagnosis's parts (per zone, per section, the outliers, the
+    sections to look at first) are built from the same filtered rows."""
     ddof = int(profile.design.std_ddof.value)
     from railval.method2.plausibility import implausible
 

@@ -632,6 +632,10 @@ def order_problem(kind: str, order: int, zero_phase: bool) -> str | None:
 def _check_quantity(
     r: _Reader, where: str, parts: Mapping[str, Sourced | None], zones: Mapping[int, Zone]
 ) -> None:
+    """Problems of one quantity's values in a profile (filter, statistic, limits,
+    plausible ranges, zones).
+
+    Long by reason: each key is checked in turn and every problem collected."""
     ftype, cutoff, kind = parts["ftype"], parts["cutoff"], parts["kind"]
     if ftype is not None and ftype.value not in FILTER_TYPES:
         r.problems.append(f"{where}.filter.type: '{ftype.value}' is not one of {FILTER_TYPES}")

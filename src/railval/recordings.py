@@ -139,6 +139,9 @@ def read_table_file(path: Path, time_column: str = "time_s") -> list[Channel]:
         Naming what is wrong: not UTF-8, another separator than ``,``, duplicate or
         missing columns, a value that is not a number (with its line), fewer than two
         rows.
+
+    Long by reason: one refusal per way a file can be wrong, in the order they are
+    found.
     """
     require_file(path)
     if path.suffix.lower() == ".parquet":

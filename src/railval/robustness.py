@@ -631,6 +631,10 @@ def run_setting(
     ------
     InputError
         A zone without a count, or more sections asked for than the zone has.
+
+    Long by reason: it allocates the compiled kernel's working arrays once for all
+    blocks and reads them back into the result; split, they would travel between
+    functions by the dozen (they are the kernel's arguments).
     """
     ks = _counts(pool, per_zone)
     total_combinations = combinations_count(pool.sizes, ks)

@@ -234,7 +234,10 @@ def _toml_verbatim(text: str) -> str:
 
 def _case_toml(recipe: dict[str, Any], fmu_rel: str, recipe_text: str) -> str:
     """The synthetic case's case.toml: laid out and commented for a reader, every key and
-    value written by tomli-w, checked by reading the text back."""
+    value written by tomli-w, checked by reading the text back.
+
+    Long by reason: case.toml's tables are written in the order a reader meets them,
+    each with its comment."""
     r = recipe["recipe"]
     k, v = _toml_key, _toml_value
     lines = [

@@ -88,7 +88,12 @@ def read_measured(case: Case, section: Section) -> pd.DataFrame:
 
 def read_measured_data(case: Case, section: Section) -> MeasuredData:
     """The section's measured signals, with the rates, problems and notes of reading them
-    (see the module's description)."""
+    (see the module's description).
+
+    Long by reason: each step (file, channels and units, the section's cut from a
+    recording, time axes, coverage) refuses at once with every problem of that step and
+    the notes so far, in the order they are read; a refusal never reports a later step
+    that depends on the refused one."""
     try:
         path = case.measured_file(section)
     except InputError as exc:

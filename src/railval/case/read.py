@@ -105,6 +105,9 @@ def load_case(root: str | Path, *, profile_file: Path | None = None) -> Case:
     ------
     CaseError
         Every problem of the configuration at once, each naming the file and key.
+
+    Long by reason: every problem of the configuration is collected (one CaseError
+    lists them all), so each key's reading adds to one list instead of returning.
     """
     root = Path(root)
     problems: list[str] = []
@@ -425,6 +428,10 @@ def _start_values(table: Mapping[str, Any], where: str, problems: list[str]) -> 
 def _read_sections(
     path: Path, problems: list[str], recordings: Mapping[str, RecordingSpec]
 ) -> list[Section]:
+    """The sections of ``sections.csv``, every problem of every row collected (a row's
+    problems do not hide the next row's).
+
+    Long by reason: one check per column and rule, each naming the row and column."""
     if not path.exists():
         problems.append(f"{path.name} is missing")
         return []

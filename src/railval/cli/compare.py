@@ -84,7 +84,10 @@ def compare(
 
 
 def _render(result: Any, run_a: Path, run_b: Path, top: int) -> None:
-    """The comparison's tables and lines in the terminal."""
+    """The comparison's tables and lines in the terminal.
+
+    Long by reason: the tables and lines are printed in reading order, each from the
+    comparison's own fields."""
     fmu = [
         f"{r.get('file', '?')} (SHA-256 {r.get('sha256', '?')[:12]})"
         for r in (result.fmu_a, result.fmu_b)

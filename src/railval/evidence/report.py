@@ -122,6 +122,9 @@ def render_report(root: Path, display: Mapping[str, dict[str, Any]] | None = Non
     ``display``: each section's plot data (:func:`railval.display.section_display`) as the run
     built it while processing; when ``None`` it is built again from the bag's simulated
     signals and the case's measured data (:func:`railval.display.display_from_bag`).
+
+    Long by reason: the template's context is gathered here, one key per part of the
+    report, so that everything the template reads is in one place.
     """
     from jinja2 import Environment, select_autoescape
 

@@ -171,7 +171,10 @@ def _bagit(path: Path, result: Verification) -> None:
 
 def _consistency(files: BagFiles, result: Verification, digests: dict[str, str]) -> None:
     """The bag against itself: re-derive the verdict and Method 2 from its own values
-    (``digests``: every file's SHA-256 from the checksum pass, not hashed again)."""
+    (``digests``: every file's SHA-256 from the checksum pass, not hashed again).
+
+    Long by reason: each re-derivation (values, Method 2 per quantity, verdict,
+    robustness lines) is compared in turn, every inconsistency collected."""
     from railval.method2 import score
 
     say = result.inconsistencies.append

@@ -170,6 +170,9 @@ def check_fmu(
     ------
     FmuError
         Only when ``path`` does not exist; everything else is reported as a problem.
+
+    Long by reason: the checks run and are reported in one order (description, each
+    interface, tool dependency), each adding to the report's three lists.
     """
     path = Path(path)
     if not path.exists():
@@ -273,6 +276,11 @@ def _check_interface(
     allow_execution_tool: bool,
     validate: bool,
 ) -> None:
+    """The self-tests of one interface, in order: declared functions exported,
+    instantiation, a smoke run (and engine fmpy where native fails), reset with moving
+    inputs.
+
+    Long by reason: the tests share one open Fmu and report under the interface."""
     smoke_engine = ""
     try:
         with Fmu(

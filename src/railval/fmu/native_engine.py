@@ -339,6 +339,11 @@ class NativeEngine(FmpyEngine):
         return bool(terminate), next_time
 
     def run(self, spec: RunSpec) -> RawResult:
+        """One run of the instance (Model Exchange or Co-Simulation) on the output grid.
+
+        Long by reason: the output set-up (Real outputs read by the compiled loops, the
+        others by FMPy's getters) and the mapping of each way a run ends (an FMI error,
+        the FMU ending the run early) share the run's arrays."""
         variables = self.package.description.variable_map()
         arrays = [n for n in spec.outputs if variables[n].dimensions]
         if arrays:
@@ -544,6 +549,13 @@ class NativeEngine(FmpyEngine):
         times: np.ndarray,
         extra: _ExtraOutputs,
     ) -> None:
+        """Integrate the instance with CVode from the start to the stop time, output row by
+        output row, with the FMI event iteration at state, time, input and step events.
+
+        Long by reason: the SUNDIALS objects it creates (context, state vector, matrix,
+        linear solver, CVode memory) are freed in its own ``finally`` in reverse order, and
+        the loop's state (input segment, next time event, discrete input changes, rows
+        recorded) is read by the stop-time choice and the event handling of the same step."""
         fmu = self._instance
         terminate, next_event = self._event_iteration()
         if terminate:

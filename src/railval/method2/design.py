@@ -54,6 +54,9 @@ def _design_of_quantity(q: Quantity, rows: pd.DataFrame, profile: Profile) -> li
     The seed slides require every quantity in at least 3 sections per zone, at least 24
     compared values, and equal numbers of sections from the zones; the profile carries
     each rule with its status (``design.*``).
+
+    Long by reason: one block per design rule, each with its own finding text, in the
+    order docs/method2.md lists them.
     """
     design = profile.design
     findings: list[Finding] = []

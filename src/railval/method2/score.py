@@ -54,6 +54,12 @@ def _weaker(a: str, b: str) -> str:
 def _score_quantity(
     q: Quantity, rows: pd.DataFrame, profile: Profile, findings: list[Finding]
 ) -> QuantityScore:
+    """Method 2 of one quantity: its implausible and non-finite rows, the mean and
+    standard deviation of simulation - measurement (exactly scaled), the normalised
+    values and the pass.
+
+    Long by reason: one computation whose intermediate values each go into the score
+    (counts, flagged rows, the scale, the two statistics)."""
     design = profile.design
     zones = list(q.zones.value)
     rows = rows[rows["zone"].isin(zones)]
