@@ -13,6 +13,7 @@ import dataclasses
 import math
 import os
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -114,7 +115,64 @@ RECIPE_SCHEMA: dict[str, dict[str, Key]] = {
 }
 
 
-def read_recipe(path: str | Path) -> dict[str, Any]:
+@dataclasses.dataclass(frozen=True)
+class Sensor:
+    """``[sensor]``: what the synthetic sensors add to a truth run (fractions of each
+    signal's standard deviation; a second-order low-pass of ``bandwidth_hz``, 0: none)."""
+
+    noise_fraction: float = 0.0
+    offset_fraction: float = 0.0
+    bandwidth_hz: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Recipe:
+    """A checked recipe (:func:`read_recipe`): the ``[recipe]`` keys (docs/case-format.md),
+    the sensor, and the free tables ``[model]`` (the nominal model's start values),
+    ``[truth]`` (what the "real" vehicle differs in) and ``[scatter]`` (relative uniform
+    scatter per section)."""
+
+    name: str
+    description: str
+    vehicle: str
+    fmu: str
+    interface: str
+    seed: int
+    sections_per_zone: tuple[int, ...]
+    radius_m: tuple[tuple[float, float], ...]
+    cant_mm: tuple[float, ...]
+    cant_deficiency_mm: tuple[float, ...]
+    speed_kmh_zone1: float
+    section_length_m: tuple[float, ...]
+    lead_in_m: float
+    lead_out_m: float
+    output_rate_hz: float
+    input_interpolation: str
+    irregularity: str
+    measured_as: str
+    draws: str
+    sensor: Sensor
+    model: Mapping[str, float]
+    truth: Mapping[str, float]
+    scatter: Mapping[str, float]
+
+    @classmethod
+    def of(cls, checked: dict[str, Any]) -> Recipe:
+        """From the tables :func:`read_recipe` checked (lists become tuples)."""
+        r = checked["recipe"]
+        tuples = {"sections_per_zone", "cant_mm", "cant_deficiency_mm", "section_length_m"}
+        values: dict[str, Any] = {k: tuple(v) if k in tuples else v for k, v in r.items()}
+        values["radius_m"] = tuple(tuple(pair) for pair in r["radius_m"])
+        return cls(
+            **values,
+            sensor=Sensor(**checked["sensor"]),
+            model=dict(checked["model"]),
+            truth=dict(checked["truth"]),
+            scatter=dict(checked["scatter"]),
+        )
+
+
+def read_recipe(path: str | Path) -> Recipe:
     """The recipe, typed and checked: every problem at once, each naming the key
     (unknown keys included, with close matches).
 
@@ -155,22 +213,21 @@ def read_recipe(path: str | Path) -> dict[str, Any]:
             problems.append(f"scatter.{name}: a relative spread in [0, 1), got {spread!r}")
     if problems:
         raise InputError("invalid recipe", path=path, problems=problems)
-    return recipe
+    return Recipe.of(recipe)
 
 
-def _sections(recipe: dict[str, Any], rng: np.random.Generator) -> list[dict[str, Any]]:
-    r = recipe["recipe"]
+def _sections(r: Recipe, rng: np.random.Generator) -> list[dict[str, Any]]:
     rows: list[dict[str, Any]] = []
-    for zone, count in enumerate(r["sections_per_zone"], start=1):
-        lo, hi = r["radius_m"][zone - 1]
+    for zone, count in enumerate(r.sections_per_zone, start=1):
+        lo, hi = r.radius_m[zone - 1]
         for k in range(count):
             radius = math.inf if math.isinf(lo) else float(rng.uniform(lo, hi))
-            cant = float(r["cant_mm"][zone - 1])
+            cant = float(r.cant_mm[zone - 1])
             if math.isinf(radius):
-                speed = float(r["speed_kmh_zone1"])
+                speed = float(r.speed_kmh_zone1)
             else:
-                speed = math.sqrt((r["cant_deficiency_mm"][zone - 1] + cant) * radius / 11.8)
-            length = float(r["section_length_m"][zone - 1])
+                speed = math.sqrt((r.cant_deficiency_mm[zone - 1] + cant) * radius / 11.8)
+            length = float(r.section_length_m[zone - 1])
             start = 2000.0 * len(rows) + 1000.0
             speed = round(speed, 3)
             deficiency = 0.0 if math.isinf(radius) else 11.8 * speed**2 / radius - cant
@@ -232,36 +289,35 @@ def _toml_verbatim(text: str) -> str:
     return tomli_w.dumps({"v": text}, multiline_strings=True)[len("v = ") : -1]
 
 
-def _case_toml(recipe: dict[str, Any], fmu_rel: str, recipe_text: str) -> str:
+def _case_toml(r: Recipe, fmu_rel: str, recipe_text: str) -> str:
     """The synthetic case's case.toml: laid out and commented for a reader, every key and
     value written by tomli-w, checked by reading the text back.
 
     Long by reason: case.toml's tables are written in the order a reader meets them,
     each with its comment."""
-    r = recipe["recipe"]
     k, v = _toml_key, _toml_value
     lines = [
         "# Synthetic case written by `railval synth`: the measured data are NOT real.",
         "[case]",
-        f"name = {v(r['name'])}",
-        f"description = {v(r.get('description', ''))}",
-        f"vehicle = {v(r['vehicle'])}",
+        f"name = {v(r.name)}",
+        f"description = {v(r.description)}",
+        f"vehicle = {v(r.vehicle)}",
         'profile = "en14363-2016-method2"',
         "synthetic = true",
         "",
         "[fmu]",
         f"path = {v(fmu_rel)}",
-        f"interface = {v(r.get('interface', 'ModelExchange'))}",
+        f"interface = {v(r.interface)}",
         'engine = "native"',
         "start_values = { "
-        + ", ".join(f"{k(name)} = {v(value)}" for name, value in recipe.get("model", {}).items())
+        + ", ".join(f"{k(name)} = {v(value)}" for name, value in r.model.items())
         + " }",
         "",
         "[simulation]",
-        f"lead_in_m = {v(float(r['lead_in_m']))}",
-        f"lead_out_m = {v(float(r['lead_out_m']))}",
-        f"output_rate_hz = {v(float(r['output_rate_hz']))}",
-        f"input_interpolation = {v(r.get('input_interpolation', 'linear'))}",
+        f"lead_in_m = {v(float(r.lead_in_m))}",
+        f"lead_out_m = {v(float(r.lead_out_m))}",
+        f"output_rate_hz = {v(float(r.output_rate_hz))}",
+        f"input_interpolation = {v(r.input_interpolation)}",
         "",
         *(
             [
@@ -270,11 +326,11 @@ def _case_toml(recipe: dict[str, Any], fmu_rel: str, recipe_text: str) -> str:
                 'position_channel = "odometer"',
                 "",
             ]
-            if r.get("measured_as") == "recording"
+            if r.measured_as == "recording"
             else []
         ),
         "[wheelsets]",
-        *(f"{k(ws)} = {v(x)}" for ws, x in WHEELSETS[r["vehicle"]].items()),
+        *(f"{k(ws)} = {v(x)}" for ws, x in WHEELSETS[r.vehicle].items()),
         "",
         "[track_inputs]",
         *(f"{k(c)} = {v(p)}" for c, p in TRACK_INPUTS.items()),
@@ -303,10 +359,7 @@ def _case_toml(recipe: dict[str, Any], fmu_rel: str, recipe_text: str) -> str:
     ]
     text = "\n".join(lines)
     back = tomllib.loads(text)
-    if (
-        back["case"]["description"] != r.get("description", "")
-        or back["synthetic"]["recipe"] != recipe_text
-    ):
+    if back["case"]["description"] != r.description or back["synthetic"]["recipe"] != recipe_text:
         raise AssertionError("synth: case.toml does not read back as written")  # a bug
     return text
 
@@ -330,31 +383,30 @@ def synthesize_case(
     """
     recipe_path = Path(recipe_path).resolve()
     recipe_text = recipe_path.read_text(encoding="utf-8") if recipe_path.is_file() else ""
-    recipe = read_recipe(recipe_path)
-    r = recipe["recipe"]
+    recipe = r = read_recipe(recipe_path)
     out = Path(out).resolve()
     if out.exists() and not force:
         raise InputError("already exists (use --force to replace it)", path=out)
-    fmu_source = (recipe_path.parent / r["fmu"]).resolve()
+    fmu_source = (recipe_path.parent / r.fmu).resolve()
     with atomic_directory(out, replace=True) as partial:
         (partial / "track").mkdir()
         (partial / "measured").mkdir()
-        rng = np.random.default_rng(int(r["seed"]))
+        rng = np.random.default_rng(int(r.seed))
         rows = _sections(recipe, rng)
-        as_recording = r.get("measured_as") == "recording"
+        as_recording = r.measured_as == "recording"
         table = pd.DataFrame(rows)
         if as_recording:
             table["recording"] = "run"
             (partial / "recordings").mkdir()
         table.to_csv(partial / "sections.csv", index=False)
-        lead_in = float(r["lead_in_m"])
-        margin = max(WHEELSETS[r["vehicle"]].values()) + 5.0
+        lead_in = float(r.lead_in_m)
+        margin = max(WHEELSETS[r.vehicle].values()) + 5.0
         for row in rows:
-            _track(row, lead_in, float(r["lead_out_m"]), margin, r["irregularity"], rng).to_parquet(
+            _track(row, lead_in, float(r.lead_out_m), margin, r.irregularity, rng).to_parquet(
                 partial / "track" / f"{row['id']}.parquet", index=False
             )
         fmu_rel = os.path.relpath(fmu_source, out)
-        (partial / "case.toml").write_text(_case_toml(recipe, fmu_rel, recipe_text))
+        (partial / "case.toml").write_text(_case_toml(r, fmu_rel, recipe_text))
         case = load_case(partial)
         case = dataclasses.replace(case, fmu_path=fmu_source)
         frames = _measure(case, recipe, rng, progress, workers)
@@ -403,7 +455,7 @@ def _write_recording(case: Case, frames: dict[str, pd.DataFrame], path: Path) ->
 
 def _measure(
     case: Case,
-    recipe: dict[str, Any],
+    recipe: Recipe,
     rng: np.random.Generator,
     progress: Any,
     workers: int = 0,
@@ -413,9 +465,9 @@ def _measure(
     truth runs go to an executor of ``workers`` processes (0: one per core), each
     section's draws from its own generator; else one after the other here, every draw
     from ``rng``."""
-    truth = {**case.start_values, **recipe.get("truth", {})}
+    truth = {**case.start_values, **recipe.truth}
     truth_case = dataclasses.replace(case, start_values=truth)
-    if recipe["recipe"]["draws"] == "per-section":
+    if recipe.draws == "per-section":
         return _measure_on_executor(truth_case, recipe, progress, workers)
     from railval.fmu import Fmu
 
@@ -438,13 +490,13 @@ def section_generator(seed: int, index: int) -> np.random.Generator:
 
 
 def _measure_on_executor(
-    truth_case: Case, recipe: dict[str, Any], progress: Any, workers: int
+    truth_case: Case, recipe: Recipe, progress: Any, workers: int
 ) -> dict[str, pd.DataFrame]:
     from railval.execution import Job, make_executor
     from railval.fmu import FmuPackage
     from railval.record import RunSettings
 
-    seed = int(recipe["recipe"]["seed"])
+    seed = int(recipe.seed)
     rngs = {s.id: section_generator(seed, k) for k, s in enumerate(truth_case.sections)}
     fmu_path = prepare_fmu(truth_case)
     with FmuPackage(fmu_path) as package:
@@ -472,26 +524,26 @@ def _measure_on_executor(
 
 
 def _scattered(
-    section: Section, recipe: dict[str, Any], truth: dict[str, Any], fmu: Any, rng: Any
+    section: Section, recipe: Recipe, truth: dict[str, Any], fmu: Any, rng: Any
 ) -> dict[str, Any]:
     """The section's start values with the truth's parameters scattered (``[scatter]``:
     relative, uniform); ``fmu``: the FMU's variables by name (or an open FMU)."""
     values = dict(section.start_values)
-    for name, spread in recipe.get("scatter", {}).items():
+    for name, spread in recipe.scatter.items():
         base = truth.get(name, _default(fmu, name))
         values[name] = base * (1.0 + float(rng.uniform(-spread, spread)))
     return values
 
 
 def _measured_frame(
-    truth_case: Case, section: Section, run: Any, recipe: dict[str, Any], rng: Any
+    truth_case: Case, section: Section, run: Any, recipe: Recipe, rng: Any
 ) -> pd.DataFrame:
     """What the sensors record of a truth run: the section and the processing's filter
     margin before it (the rest of the lead-in is the model settling from rest) and the
     whole lead-out, with noise, offset and bandwidth (``[sensor]``)."""
-    sensor = recipe.get("sensor", {})
+    sensor = recipe.sensor
     rate = truth_case.output_rate_hz
-    bandwidth = float(sensor.get("bandwidth_hz", 0.0))  # 0: an ideal sensor
+    bandwidth = float(sensor.bandwidth_hz)  # 0: an ideal sensor
     sos = sps.butter(2, bandwidth, fs=rate, output="sos") if bandwidth > 0 else None
     keep = filter_extent(
         run.time,
@@ -511,10 +563,8 @@ def _measured_frame(
         # section; no numpy warning on the way
         with np.errstate(all="ignore"):
             spread = np.std(sim)
-            noisy = sim + float(sensor.get("noise_fraction", 0.0)) * spread * (
-                rng.standard_normal(sim.size)
-            )
-            noisy = noisy + float(sensor.get("offset_fraction", 0.0)) * spread
+            noisy = sim + float(sensor.noise_fraction) * spread * (rng.standard_normal(sim.size))
+            noisy = noisy + float(sensor.offset_fraction) * spread
             if sos is not None:
                 noisy = sps.sosfilt(sos, noisy - noisy[0]) + noisy[0]
         columns[sid] = noisy
@@ -529,4 +579,4 @@ def _default(fmu: Any, name: str) -> float:
     return float(variable.start)
 
 
-__all__ = ["Section", "read_recipe", "synthesize_case"]
+__all__ = ["Recipe", "Section", "Sensor", "read_recipe", "synthesize_case"]

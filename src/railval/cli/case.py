@@ -336,7 +336,7 @@ def synth(
     with exit_on_error(), _progress() as progress:
         from railval.synth import read_recipe, synthesize_case
 
-        total = sum(read_recipe(recipe)["recipe"]["sections_per_zone"])
+        total = sum(read_recipe(recipe).sections_per_zone)
         task = progress.add_task("measuring (virtual test)", total=total)
         case = synthesize_case(
             recipe,
