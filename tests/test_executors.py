@@ -132,6 +132,7 @@ def test_dask_local_run_logs_as_verbose_as_railval(
     assert "INFO distributed.scheduler" in printed[True]
 
 
+@pytest.mark.slow  # starts Dask LocalClusters: about 3 s
 @pytest.mark.parametrize("dispatch_only", [True, False])
 def test_local_cluster_listens_on_this_machine_only(
     dispatch_only: bool, dask_available: None
@@ -155,6 +156,7 @@ def test_local_cluster_listens_on_this_machine_only(
     assert all(address.ip in ("127.0.0.1", "::1") for address in listening), listening
 
 
+@pytest.mark.slow  # waits for a scheduler file that never comes: about 1 s
 def test_a_scheduler_file_is_refused_with_the_other_cluster_options_or_when_it_is_none(
     cases: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
