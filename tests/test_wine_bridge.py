@@ -65,8 +65,8 @@ def bridged(bridge_cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.fixture(scope="session")
 def win64_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """win64-only builds of the mass-spring-damper, the faulty FMU, the licence quirk and
-    the time-event FMU."""
+    """win64-only builds of the mass-spring-damper, the faulty FMU, the licence quirk, the
+    time-event FMU and the variable-types quirk."""
     if MISSING:
         pytest.skip(f"the Wine bridge needs {', '.join(MISSING)}")
     out = tmp_path_factory.mktemp("win64")
@@ -75,6 +75,7 @@ def win64_fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         "faulty": "Faulty_fmi2",
         "licence": "QuirkLicence_fmi2",
         "switch": "TimeSwitch_fmi2",
+        "types": "QuirkTypes_fmi2",
     }
     return {
         name: build_fmu(SOURCES / folder, out / f"{folder}_win64.fmu", target="win64").fmu
@@ -393,3 +394,40 @@ def test_a_dll_whose_runtime_is_missing_is_named(tmp_path: Path, bridged: None) 
     assert simulate.exit_code == 0, simulate.output
     assert "binary: win64 binary under Wine" in simulate.output
     assert "vendorruntime.dll" not in simulate.output
+
+
+@needs_wine
+def test_integer_boolean_and_string_values_through_the_bridge(
+    bridged: None, win64_fmus: dict[str, Path], quirk_fmus: dict[str, Path]
+) -> None:
+    """The variable-types quirk after a 0.7 s step, read with FMPy's getters through the
+    bridge: Integer, Enumeration, Boolean and String values equal the linux64 build's (a
+    String stays valid after the next fmi2GetString, as FMI requires)."""
+    from railval.fmu import FmuPackage, binding
+
+    def values(path: Path) -> tuple[object, ...]:
+        with FmuPackage(path) as package:
+            fmu = binding.load_library(package, "CoSimulation")
+            binding.instantiate(fmu, "CoSimulation", None)
+            try:
+                fmu.setupExperiment(startTime=0.0)
+                fmu.enterInitializationMode()
+                fmu.exitInitializationMode()
+                fmu.doStep(0.0, 0.7)
+                first = fmu.getString([0])
+                again = fmu.getString([0])
+                return (
+                    fmu.getReal([2, 4]),
+                    fmu.getInteger([0, 1]),
+                    fmu.getBoolean([0]),
+                    first,
+                    again,
+                )
+            finally:
+                binding.free_instance(fmu)
+                fmu.freeLibrary()
+
+    windows, linux = values(win64_fmus["types"]), values(quirk_fmus["Types"])
+    assert windows == linux
+    assert linux[1] == [7, 3] and linux[2] == [True]  # n counts 0.1 s steps; mode 3 after 0.6 s
+    assert linux[3] == linux[4] == [b"late"]  # "late" from 0.5 s on

@@ -427,6 +427,18 @@ static void free_strings(Bridge *b) {
     b->n_strings = 0;
 }
 
+/* n strings of a reply, kept in the instance until the next call that returns strings
+ * (FMI: they stay valid until then); `status` unless the reply is short */
+static fmi2Status take_strings(Bridge *b, Reader *r, size_t n, fmi2String out[],
+                               fmi2Status status) {
+    free_strings(b);
+    b->strings = (char **)calloc(n ? n : 1, sizeof *b->strings);
+    if (!b->strings) return fmi2Fatal;
+    b->n_strings = n;
+    for (size_t i = 0; i < n; i++) out[i] = rd_str(r, &b->strings[i]);
+    return r->failed ? fmi2Fatal : status;
+}
+
 static void free_bridge(Bridge *b) {
     stop_server(b);
     free_strings(b);
@@ -565,13 +577,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     Reader r = {0};
     fmi2Status status = call(b, OP_GET_STRING, &args, &r);
     free(args.data);
-    if (status > fmi2Warning) return status;
-    free_strings(b); /* the strings stay valid until the next fmi2GetString */
-    b->strings = (char **)calloc(n ? n : 1, sizeof *b->strings);
-    if (!b->strings) return fmi2Fatal;
-    b->n_strings = n;
-    for (size_t i = 0; i < n; i++) v[i] = rd_str(&r, &b->strings[i]);
-    return r.failed ? fmi2Fatal : status;
+    return status > fmi2Warning ? status : take_strings(b, &r, n, v, status);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
@@ -773,11 +779,5 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind kind, fmi2S
     Bridge *b = (Bridge *)c;
     Reader r = {0};
     fmi2Status status = status_of(c, OP_GET_STRING_STATUS, kind, &r);
-    if (status > fmi2Warning) return status;
-    free_strings(b);
-    b->strings = (char **)calloc(1, sizeof *b->strings);
-    if (!b->strings) return fmi2Fatal;
-    b->n_strings = 1;
-    *value = rd_str(&r, &b->strings[0]);
-    return status;
+    return status > fmi2Warning ? status : take_strings(b, &r, 1, value, status);
 }
