@@ -30,6 +30,7 @@ from railval.fmu.package import (
     declared_sources,
     read_description,
     schema_problems,
+    windows_binary_path,
 )
 
 log = logging.getLogger(__name__)
@@ -91,10 +92,8 @@ def _toolchain(target: str) -> tuple[str, tuple[str, ...]]:
 
 
 def _library(root: Path, fmi_version: str, identifier: str, target: str) -> Path:
-    if target == "host":
-        return binary_path(root, fmi_version, identifier)
-    folder = "x86_64-windows" if fmi_version.startswith("3") else "win64"
-    return root / "binaries" / folder / f"{identifier}.dll"
+    path = binary_path if target == "host" else windows_binary_path
+    return path(root, fmi_version, identifier)
 
 
 def _digest(folder: Path, files: list[Path], target: str = "host") -> str:
@@ -243,13 +242,25 @@ def _compile(
         str(library),
         "-lm",
     ]
+    run_compiler(command, identifier, folder)
+
+
+def run_compiler(command: list[str], what: str, path: Path | None = None) -> None:
+    """Run a compiler command; its messages are logged, a failure raised with the last 30
+    lines of them.
+
+    Raises
+    ------
+    FmuError
+        ``compiling WHAT failed (exit N)``, naming ``path``.
+    """
     log.debug("compiling: %s", " ".join(command))
     proc = subprocess.run(command, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         raise FmuError(
-            f"compiling {identifier} failed (exit {proc.returncode})",
-            path=folder,
+            f"compiling {what} failed (exit {proc.returncode})",
+            path=path,
             problems=proc.stderr.strip().splitlines()[-30:],
         )
     if proc.stderr.strip():
-        log.info("compiler messages for %s:\n%s", identifier, proc.stderr.strip())
+        log.info("compiler messages for %s:\n%s", what, proc.stderr.strip())

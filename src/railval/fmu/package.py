@@ -59,6 +59,13 @@ def binary_path(root: Path, fmi_version: str, model_identifier: str) -> Path:
     )
 
 
+def windows_binary_path(root: Path, fmi_version: str, model_identifier: str) -> Path:
+    """Where the 64-bit Windows DLL lives inside an unpacked FMU (``binaries/win64`` for
+    FMI 2, ``binaries/x86_64-windows`` for FMI 3)."""
+    folder = "x86_64-windows" if fmi_version.startswith("3") else "win64"
+    return root / "binaries" / folder / f"{model_identifier}.dll"
+
+
 def declared_sources(folder: Path, md: object, identifier: str) -> tuple[list[Path], list[str]]:
     """C files and compiler flags (definitions, include folders) declared for ``identifier``."""
     files: list[Path] = []
@@ -252,7 +259,7 @@ class FmuPackage:
         identifier = desc.model_identifiers[interface]
         if binary_path(self.root, desc.fmi_version, identifier).is_file():
             return None
-        dll = self.root / "binaries" / "win64" / f"{identifier}.dll"
+        dll = windows_binary_path(self.root, desc.fmi_version, identifier)
         return dll if dll.is_file() else None
 
     @contextlib.contextmanager

@@ -139,15 +139,6 @@ def _digest(wine: str) -> str:
     return h.hexdigest()[:16]
 
 
-def _compile(command: list[str], what: str) -> None:
-    proc = subprocess.run(command, capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        raise FmuError(
-            f"compiling railval's Wine bridge ({what}) failed (exit {proc.returncode})",
-            problems=proc.stderr.strip().splitlines()[-20:],
-        )
-
-
 def bridge_build() -> BridgeBuild:
     """The bridge, compiled once per source and tool version into the user's cache
     folder, and Wine's prefix there, set up once (under a lock: parallel workers wait
@@ -193,18 +184,20 @@ def bridge_build() -> BridgeBuild:
 
 
 def _build(folder: Path, cc: str, headers: Path) -> None:
+    from railval.fmu.build import run_compiler
+
     staging = Path(tempfile.mkdtemp(prefix=".build-", dir=folder.parent))
     try:
         includes = [f"-I{SOURCES}", f"-I{headers}"]
-        _compile(
+        run_compiler(
             [cc, "-std=gnu99", "-O2", "-fPIC", "-shared", *includes,
              str(SOURCES / "client.c"), "-o", str(staging / "railval-bridge-client.so"), "-ldl"],
-            "client",
+            "railval's Wine bridge (client)",
         )  # fmt: skip
-        _compile(
+        run_compiler(
             [CROSS_COMPILER, "-O2", "-static", *includes, str(SOURCES / "server.c"),
              "-o", str(staging / "railval-bridge-server.exe")],
-            "server",
+            "railval's Wine bridge (server)",
         )  # fmt: skip
         if folder.exists():
             shutil.rmtree(folder)
